@@ -1,0 +1,12 @@
+"""Everything that decides an action: trackers, risk regions, the RALTPER NMPC, baselines.
+
+from planners import RaltperConfig, RaltperPolicy
+policy = RaltperPolicy.from_env(env, RaltperConfig(horizon=20, alpha=0.1))
+action, state = policy.predict(obs, deterministic=True)
+"""
+
+from __future__ import annotations
+
+from planners.raltper import RaltperConfig, RaltperPlanner, RaltperPolicy
+
+__all__ = ["RaltperConfig", "RaltperPlanner", "RaltperPolicy"]

@@ -1,0 +1,615 @@
+"""RALTPER as a policy: track → predict → risk regions → NMPC → u₀ (paper Algorithm 1).
+
+:class:`RaltperPlanner` drives one environment; :class:`RaltperPolicy` wraps one planner per
+environment index behind SB3's ``predict`` so that ``evaluate_policy`` runs it unchanged, on a
+plain Gymnasium env or a ``VecEnv``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Literal
+
+import numpy as np
+
+from planners.hybrid_astar import HybridAStar, HybridAStarConfig
+from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PlanResult, PolygonSlot
+from planners.prediction import MultiObstacleTracker, TrackerKind, make_tracker
+from planners.risk import RiskAllocation, RiskBound, allocate_alpha, check_alpha, kappa
+from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
+from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance
+from raltper_gym.scenarios import Scenario
+
+__all__ = ["RaltperConfig", "RaltperPlanner", "RaltperPolicy"]
+
+
+@dataclass
+class RaltperConfig:
+    """Settings of the RALTPER planner (units in the comments)."""
+
+    horizon: int = 20  #: N, prediction/control steps
+    alpha: float | None = None  #: acceptable collision probability; None = the env's config
+    risk_bound: RiskBound = "ellipse"  #: "ellipse" (paper) or "halfspace" (extension)
+    risk_allocation: RiskAllocation = "per_step"  #: "per_step" (paper) or "horizon"
+    risk_aware: bool = True  #: False: mean positions only, d_min = r (non-risk-aware MPC)
+    footprint: Literal["polygon", "disk"] = "polygon"  #: "disk": minimal enclosing disk (RAFTER)
+    margin: float = 0.05  #: added to a pedestrian's radius: d_min = r + margin (m)
+    static_margin: float = 0.05  #: d_min to static obstacles (m)
+    obstacle_radius: float = 0.3  #: radius of a dynamic obstacle the scenario does not describe (m)
+    tracker: TrackerKind = "kf"  #: "kf" (CV), "ekf"/"ukf" (CTRV) or "imm"
+    tracker_options: dict[str, Any] = field(default_factory=dict)  #: extra tracker keywords
+    #: P_k after the first cycle: "previous" (paper Algorithm 1: the previous solution, shifted),
+    #: "path" (the Hybrid A* path ahead), "auto" ("path" when the map has static obstacles)
+    reference: Literal["auto", "previous", "path"] = "auto"
+    reference_speed: float | None = None  #: speed along the Hybrid A* path (m/s); None = 0.8 v_max
+    stall_time_s: float = 3.0  #: no progress for this long ⇒ stall (s)
+    stall_progress_m: float = 0.3  #: progress needed within stall_time_s (m)
+    nmpc: NMPCConfig = field(default_factory=NMPCConfig)  #: weights and IPOPT settings
+    astar: HybridAStarConfig = field(default_factory=HybridAStarConfig)  #: initial path search
+
+    def __post_init__(self) -> None:
+        if int(self.horizon) < 1:
+            raise ValueError(f"horizon must be >= 1 step, got {self.horizon}")
+        if self.alpha is not None:
+            check_alpha(self.alpha)
+        if self.risk_bound not in ("ellipse", "halfspace"):
+            raise ValueError(
+                f"risk_bound must be 'ellipse' or 'halfspace', got {self.risk_bound!r}"
+            )
+        if self.footprint not in ("polygon", "disk"):
+            raise ValueError(f"footprint must be 'polygon' or 'disk', got {self.footprint!r}")
+        if self.reference not in ("auto", "previous", "path"):
+            raise ValueError(
+                f"reference must be 'auto', 'previous' or 'path', got {self.reference!r}"
+            )
+        for name in ("margin", "static_margin"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0 m")
+
+
+# ------------------------------------------------------------------------------- problem cache
+_PROBLEMS: dict[tuple[Any, ...], NMPCProblem] = {}
+
+
+def _problem(model: VehicleModel, footprint: Polygon | Disk, cfg: NMPCConfig) -> NMPCProblem:
+    """Build (or reuse) the NLP for this model, footprint and slot layout."""
+    shape_key: tuple[Any, ...]
+    if isinstance(footprint, Disk):
+        shape_key = ("disk", float(footprint.radius))
+    else:
+        shape_key = ("polygon", np.round(footprint.vertices, 9).tobytes())
+    build = tuple((f.name, getattr(cfg, f.name)) for f in fields(cfg) if f.name != "ipopt_options")
+    build += (("ipopt_options", tuple(sorted(cfg.ipopt_options.items()))),)
+    key = (repr(model), shape_key, build)
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = NMPCProblem(model, footprint, cfg)
+    return _PROBLEMS[key]
+
+
+def _unwrap_from(reference: float, angles: np.ndarray) -> np.ndarray:
+    """``angles`` unwrapped into a continuous sequence starting near ``reference``."""
+    out = np.unwrap(np.asarray(angles, dtype=float))
+    return out + 2 * math.pi * np.round((reference - out[0]) / (2 * math.pi))
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class RaltperPlanner:
+    """The RALTPER loop for one environment (one scenario at a time)."""
+
+    def __init__(
+        self,
+        model: VehicleModel,
+        scenario: Scenario,
+        config: RaltperConfig | None = None,
+        *,
+        n_dynamic: int = 1,
+        alpha: float = 0.1,
+    ) -> None:
+        self.model = model
+        self.config = cfg = config or RaltperConfig()
+        self.alpha = check_alpha(cfg.alpha if cfg.alpha is not None else alpha)
+        self.n_dynamic = int(n_dynamic)
+        self.N = int(cfg.horizon)
+        self.scenario = scenario
+        self.stats = {"fallbacks": 0, "stalls": 0, "replans": 0, "solves": 0, "failures": 0}
+        self.reset(scenario)
+
+    # ------------------------------------------------------------------ episode setup
+    def reset(self, scenario: Scenario | None = None) -> None:
+        """Start a new episode on ``scenario`` (default: the current one)."""
+        if scenario is not None:
+            self.scenario = scenario
+        sc, cfg = self.scenario, self.config
+        self.dt = float(sc.dt)
+        fp = sc.footprint
+        if cfg.footprint == "disk":
+            radius = float(np.max(np.hypot(fp.vertices[:, 0], fp.vertices[:, 1])))
+            self.footprint: Polygon | Disk = Disk(np.zeros(2), radius)
+            n = 32
+            self._plan_footprint = Polygon.regular(n, radius / math.cos(math.pi / n))
+        else:
+            self.footprint = fp
+            self._plan_footprint = fp
+        self._reference_mode = cfg.reference
+        if cfg.reference == "auto":
+            self._reference_mode = "path" if sc.static_obstacles else "previous"
+        self._static_polygons = [s for s in sc.static_obstacles if isinstance(s, Polygon)]
+        self._static_ellipses = [s for s in sc.static_obstacles if not isinstance(s, Polygon)]
+        n_faces = max([p.A.shape[0] for p in self._static_polygons], default=3)
+        nmpc_cfg = replace(
+            cfg.nmpc,
+            horizon=self.N,
+            dt=self.dt,
+            n_ellipse_slots=len(self._static_ellipses) + self.n_dynamic,
+            n_polygon_slots=len(self._static_polygons),
+            polygon_faces=max(cfg.nmpc.polygon_faces, n_faces),
+            drivable_faces=max(cfg.nmpc.drivable_faces, sc.drivable.A.shape[0]),
+        )
+        self.problem = _problem(self.model, self.footprint, nmpc_cfg)
+        self._poly_slots = [
+            PolygonSlot.static(p, self.N, cfg.static_margin) for p in self._static_polygons
+        ]
+        self._static_ellipse_slots = [self._static_ellipse_slot(s) for s in self._static_ellipses]
+        self._astar = HybridAStar.from_scenario(
+            replace(sc, footprint=self._plan_footprint), cfg.astar
+        )
+        self.tracks = MultiObstacleTracker(self._make_tracker, by_index=True)
+        self._prev: PlanResult | None = None
+        self._prev_fallback_plan: tuple[np.ndarray, np.ndarray] | None = None
+        self._u_prev = np.zeros(self.model.nu)
+        self._path: np.ndarray | None = None
+        self._seed_from_path = True
+        self._progress: list[tuple[float, float]] = []
+        self._t = 0.0
+        self.last_info: dict[str, Any] = {}
+
+    def _static_ellipse_slot(self, shape: Shape) -> EllipseSlot:
+        if isinstance(shape, Disk):
+            S = np.eye(2) * shape.radius**2
+            c = np.asarray(shape.center, dtype=float)
+        elif isinstance(shape, Ellipse):
+            S = np.asarray(shape.shape, dtype=float)
+            c = np.asarray(shape.center, dtype=float)
+        else:
+            raise TypeError(f"static ellipse slots take an Ellipse or a Disk, got {shape!r}")
+        return EllipseSlot(
+            np.tile(c, (self.N, 1)), np.tile(S, (self.N, 1, 1)), 1.0, self.config.static_margin
+        )
+
+    def _pedestrian_prior(self, slot: int) -> tuple[float, float, float, dict[str, Any]]:
+        """(radius, process σ, measurement σ, tracker options) for a dynamic slot."""
+        peds = self.scenario.pedestrians
+        opts = dict(self.config.tracker_options)
+        if slot < len(peds):
+            p = peds[slot]
+            if self.config.tracker == "kf":
+                opts.setdefault("lateral_reversion", p.lateral_reversion)
+                opts.setdefault("lateral_reference", p.lateral_reference)
+                opts.setdefault("initial_velocity", (p.speed, 0.0))
+            return p.radius, p.process_noise_std, p.measurement_noise_std, opts
+        return self.config.obstacle_radius, 0.05, 0.1, opts
+
+    def _make_tracker(self, measurement: np.ndarray, slot: int | None = None) -> Any:
+        _, q, r, opts = self._pedestrian_prior(self._birth_slot if slot is None else slot)
+        return make_tracker(self.config.tracker, measurement, self.dt, r, q, **opts)
+
+    # ------------------------------------------------------------------ reference path
+    def _search_path(self, pose: np.ndarray) -> np.ndarray:
+        res = self._astar.plan([float(v) for v in pose[:3]], [float(v) for v in self.scenario.goal])
+        self.stats["replans"] += 1
+        if res.success and len(res.path) >= 2:
+            return np.asarray(res.path, dtype=float)
+        # no path: a straight line to the goal keeps the NMPC well posed; it will brake if blocked
+        g = np.asarray(self.scenario.goal, dtype=float)
+        n = max(2, int(np.hypot(*(g[:2] - pose[:2])) / 0.1))
+        xy = np.linspace(pose[:2], g[:2], n)
+        th = np.full(n, math.atan2(g[1] - pose[1], g[0] - pose[0]))
+        return np.column_stack((xy, th))
+
+    def _path_reference(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """N+1 states along the Hybrid A* path from the point closest to ``x0``, and controls."""
+        assert self._path is not None
+        path = self._path
+        v_ref = self.config.reference_speed or 0.8 * float(self.model.control_upper[0])
+        if isinstance(self.model, KinematicBicycle):
+            v_ref = self.config.reference_speed or 3.0
+        seg = np.hypot(*np.diff(path[:, :2], axis=0).T)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        i0 = int(np.argmin(np.hypot(path[:, 0] - x0[0], path[:, 1] - x0[1])))
+        targets = s[i0] + v_ref * self.dt * np.arange(self.N + 1)
+        targets = np.minimum(targets, s[-1])
+        xs = np.interp(targets, s, path[:, 0])
+        ys = np.interp(targets, s, path[:, 1])
+        th = _unwrap_from(float(x0[2]), path[:, 2])
+        ths = np.interp(targets, s, th)
+        states = np.zeros((self.N + 1, self.model.nx))
+        states[:, 0], states[:, 1], states[:, 2] = xs, ys, ths
+        states[0, :3] = x0[:3]
+        controls = np.zeros((self.N, self.model.nu))
+        ds = np.diff(targets)
+        if isinstance(self.model, DifferentialDrive):
+            controls[:, 0] = ds / self.dt
+            controls[:, 1] = np.diff(ths) / self.dt
+        elif isinstance(self.model, KinematicBicycle):
+            v = np.concatenate([[float(x0[3])], ds / self.dt])
+            states[:, 3] = v
+            controls[:, 0] = np.diff(v) / self.dt
+        controls = np.clip(controls, self.model.control_lower, self.model.control_upper)
+        return states, controls
+
+    # ------------------------------------------------------------------ one control step
+    def act(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, Any]]:
+        """The control for one (unbatched) observation, with diagnostics."""
+        _cfg, _N = self.config, self.N
+        ego = np.asarray(obs["ego"], dtype=float)
+        if not np.all(np.isfinite(ego)):
+            raise ValueError(f"observation 'ego' must be finite, got {ego.tolist()}")
+        x0 = np.zeros(self.model.nx)
+        x0[: ego.size] = ego[: self.model.nx]
+        if self._prev is not None:  # keep θ continuous with the previous plan
+            th_prev = float(self._prev.states[1, 2])
+            x0[2] = th_prev + _wrap(float(x0[2]) - th_prev)
+        goal = np.asarray(obs.get("goal", self.scenario.goal), dtype=float)
+        if not np.all(np.isfinite(goal)):
+            raise ValueError("observation 'goal' must be finite")
+
+        # 1. track and predict the dynamic obstacles
+        slots, preds, radii = self._dynamic_slots(obs)
+        ell_slots: list[EllipseSlot | None] = [*self._static_ellipse_slots, *slots]
+
+        # 2. reference and warm start
+        if self._path is None or self._seed_from_path:
+            self._path = self._search_path(x0)
+        ref_states, ref_controls = self._path_reference(x0)
+        if self._prev is None or self._seed_from_path:
+            reference = ref_states
+            w0 = self.problem.initial_guess(
+                ref_states, ref_controls, ell_slots, self._poly_slots, self._static_polygons
+            )
+            lam_g0 = lam_x0 = None
+            self._seed_from_path = False
+        else:
+            prev = self._prev
+            shifted = np.vstack([prev.states[1:], prev.states[-1:]])
+            reference = shifted if self._reference_mode == "previous" else ref_states
+            w0 = self.problem.shift(prev.w, "w")
+            w0[self.problem.w_slice("x0")] = x0
+            lam_g0 = self.problem.shift(prev.lam_g, "g")
+            lam_x0 = self.problem.shift(prev.lam_x, "w")
+        reference = reference.copy()
+        reference[:, 2] = _unwrap_from(float(x0[2]), reference[:, 2])
+
+        # 3. solve
+        p, lbg = self.problem.parameters(
+            x0, goal, reference, self._u_prev, self.scenario.drivable, ell_slots, self._poly_slots
+        )
+        res = self.problem.solve(p, lbg, w0, lam_g0, lam_x0)
+        self.stats["solves"] += 1
+        fallback = False
+        status = res.status
+        if res.success:
+            u = self.model.clip_control(res.controls[0])
+            self._prev = res
+            plan, controls = res.states, res.controls
+        else:
+            self.stats["failures"] += 1
+            fallback = True
+            self.stats["fallbacks"] += 1
+            u, plan, controls, how = self._fallback(x0, ell_slots)
+            status = "fallback"
+            self._seed_from_path = True  # re-seed the next solve from the path
+            self._prev = None
+            self.last_fallback = how
+        self._u_prev = u.copy()
+
+        # 4. progress watchdog
+        stalled = self._watchdog(x0, goal)
+
+        kap = self._kappa()
+        info: dict[str, Any] = {
+            "status": status,
+            "solver_status": res.status,
+            "success": bool(res.success),
+            "fallback": fallback,
+            "iterations": res.iterations,
+            "solve_ms": res.solve_ms,
+            "plan": plan,
+            "controls": controls,
+            "predictions": preds,
+            "kappa": kap,
+            "d_min": radii,
+            "stalled": stalled,
+            "risk_ellipses": self._risk_ellipses(preds, kap),
+        }
+        self._t += self.dt
+        self.last_info = info
+        return u, info
+
+    def _kappa(self) -> float:
+        cfg = self.config
+        if not cfg.risk_aware:
+            return 0.0
+        a = allocate_alpha(self.alpha, self.N, max(1, self.n_dynamic), cfg.risk_allocation)
+        return kappa(a, cfg.risk_bound)
+
+    def _dynamic_slots(
+        self, obs: dict[str, np.ndarray]
+    ) -> tuple[list[EllipseSlot | None], dict[str, np.ndarray], np.ndarray]:
+        cfg, N = self.config, self.N
+        meas = np.asarray(obs.get("obstacles", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
+        mask = np.asarray(obs.get("obstacles_mask", np.ones(len(meas))), dtype=bool).reshape(-1)
+        if not np.all(np.isfinite(meas[mask])):
+            raise ValueError("observation 'obstacles' must be finite where obstacles_mask is 1")
+        meas, mask = meas[: self.n_dynamic], mask[: self.n_dynamic]
+        self._birth_slot = 0
+        for i in range(len(meas)):
+            if mask[i] and i not in self.tracks.tracks:
+                self._birth_slot = i
+                break
+        self._update_tracks(meas, mask)
+        kap = self._kappa()
+        slots: list[EllipseSlot | None] = [None] * self.n_dynamic
+        means, covs, radii = [], [], []
+        for tid, pred in self.tracks.predict(N, self.dt):
+            if tid >= self.n_dynamic or not mask[tid]:
+                continue
+            r = self._pedestrian_prior(tid)[0]
+            if cfg.risk_aware:
+                d_min = r + cfg.margin
+                cov = pred.covs
+            else:
+                d_min = r
+                cov = np.zeros_like(pred.covs)
+            slots[tid] = EllipseSlot(pred.means, cov, kap, d_min)
+            means.append(pred.means)
+            covs.append(pred.covs)
+            radii.append(d_min)
+        preds = {
+            "means": np.array(means).reshape(-1, N, 2),
+            "covs": np.array(covs).reshape(-1, N, 2, 2),
+        }
+        return slots, preds, np.array(radii, dtype=float)
+
+    def _update_tracks(self, meas: np.ndarray, mask: np.ndarray) -> None:
+        # births take the prior of their own slot: feed one new slot at a time
+        for i in range(len(meas)):
+            if mask[i] and i not in self.tracks.tracks:
+                self._birth_slot = i
+                sub_mask = np.zeros_like(mask)
+                sub_mask[i] = True
+                self.tracks.update(meas, sub_mask)
+        self.tracks.update(meas, mask)
+
+    def _risk_ellipses(self, preds: dict[str, np.ndarray], kap: float) -> list[Ellipse]:
+        out = []
+        k = max(kap, 1e-3)
+        for means, covs in zip(preds["means"], preds["covs"], strict=True):
+            for m, c in zip(means, covs, strict=True):
+                out.append(Ellipse(m, k**2 * (c + 1e-9 * np.eye(2))))
+        return out
+
+    # ------------------------------------------------------------------ safety nets
+    def _plan_is_safe(self, states: np.ndarray, ell_slots: Sequence[EllipseSlot | None]) -> bool:
+        """Exact check of a state sequence (steps 1..) against the current constraints."""
+        sc = self.scenario
+        for k, x in enumerate(states):
+            body = self.footprint
+            pose = x[:3]
+            if isinstance(body, Disk):
+                ego: Polygon | Disk = Disk(pose[:2], body.radius)
+                corners = np.atleast_2d(pose[:2])
+                inner = body.radius
+            else:
+                ego = body.transformed(pose)
+                corners = ego.vertices
+                inner = 0.0
+            if np.any(corners @ sc.drivable.A.T > sc.drivable.b - inner + 1e-6):
+                return False
+            for poly in self._static_polygons:
+                if distance(ego, poly) < self.config.static_margin - 1e-3:
+                    return False
+            for slot in ell_slots:
+                if slot is None:
+                    continue
+                kk = min(k, len(slot.means) - 1)
+                S = slot.kappa**2 * slot.covs[kk] + 1e-9 * np.eye(2)
+                if distance(ego, Ellipse(slot.means[kk], S)) < slot.d_min - 1e-3:
+                    return False
+        return True
+
+    def _fallback(
+        self, x0: np.ndarray, ell_slots: Sequence[EllipseSlot | None]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+        """Shifted previous plan if it is still safe against the new predictions, else brake."""
+        prev = self._prev
+        if prev is not None and prev.controls.shape[0] > 1:
+            states, controls = prev.states[1:], prev.controls[1:]
+            if np.hypot(*(states[0, :2] - x0[:2])) < 0.05 and self._plan_is_safe(
+                states[1:], ell_slots
+            ):
+                return self.model.clip_control(controls[0]), states, controls, "shifted"
+        u = self.model.stopping_control(x0, self.dt)
+        states = np.array([x0, self.model.step(x0, u, self.dt)])
+        return u, states, u[None], "brake"
+
+    def _watchdog(self, x0: np.ndarray, goal: np.ndarray) -> bool:
+        d = float(np.hypot(*(x0[:2] - goal[:2])))
+        self._progress.append((self._t, d))
+        if d <= self.scenario.goal_tolerance:
+            self._progress.clear()
+            return False
+        t_first, d_first = self._progress[0]
+        if self._t - t_first >= self.config.stall_time_s:
+            if d_first - d < self.config.stall_progress_m:
+                self.stats["stalls"] += 1
+                self._seed_from_path = True
+                self._path = None
+                self._progress.clear()
+                return True
+            while self._progress and self._t - self._progress[0][0] > self.config.stall_time_s:
+                self._progress.pop(0)
+        return False
+
+
+# ------------------------------------------------------------------------------- the policy
+def _is_vec_env(env: Any) -> bool:
+    return hasattr(env, "num_envs") and hasattr(env, "env_method")
+
+
+class RaltperPolicy:
+    """RALTPER behind SB3's ``predict``: one :class:`RaltperPlanner` per environment index.
+
+    Build it with :meth:`from_env` from a Gymnasium env or an SB3 ``VecEnv``; it reads the
+    current ``scenario`` at each episode start (``episode_start``, or a pose jump when the
+    caller passes none). ``last_info`` holds one diagnostics dict per env after each
+    ``predict``.
+    """
+
+    def __init__(
+        self,
+        get_scenario: Callable[[int], Scenario],
+        model: VehicleModel,
+        n_envs: int = 1,
+        config: RaltperConfig | None = None,
+        *,
+        n_dynamic: int = 1,
+        alpha: float = 0.1,
+        overlay: Callable[[int, dict[str, Any]], None] | None = None,
+    ) -> None:
+        self.config = config or RaltperConfig()
+        self._get_scenario = get_scenario
+        self.model = model
+        self.n_envs = int(n_envs)
+        self.n_dynamic = int(n_dynamic)
+        self.alpha = alpha
+        self._overlay = overlay
+        self._planners: list[RaltperPlanner | None] = [None] * self.n_envs
+        self._last_pose: list[np.ndarray | None] = [None] * self.n_envs
+        self.last_info: list[dict[str, Any]] = [{} for _ in range(self.n_envs)]
+
+    @classmethod
+    def from_env(cls, env: Any, config: RaltperConfig | None = None) -> RaltperPolicy:
+        """A policy for ``env`` (a Gymnasium env or an SB3 ``VecEnv``)."""
+        cfg = config if config is not None else cls.default_config()
+        if _is_vec_env(env):
+            n = int(env.num_envs)
+            model = env.get_attr("model", indices=[0])[0]
+            obs_space = env.observation_space
+            env_cfg = env.get_attr("config", indices=[0])[0]
+            render = env.get_attr("render_mode", indices=[0])[0]
+
+            def get_scenario(i: int) -> Scenario:
+                return env.get_attr("scenario", indices=[i])[0]
+
+            def overlay(i: int, info: dict[str, Any]) -> None:
+                env.env_method(
+                    "set_render_overlay",
+                    info["plan"],
+                    info["risk_ellipses"],
+                    "raltper",
+                    indices=[i],
+                )
+        else:
+            base = getattr(env, "unwrapped", env)
+            if not hasattr(base, "scenario"):
+                raise TypeError(
+                    "RaltperPolicy.from_env needs a raltper_gym environment (with a "
+                    f"`scenario`), got {type(base).__name__}"
+                )
+            n = 1
+            model = base.model
+            obs_space = env.observation_space
+            env_cfg = base.config
+            render = base.render_mode
+
+            def get_scenario(i: int) -> Scenario:
+                return base.scenario
+
+            def overlay(i: int, info: dict[str, Any]) -> None:
+                base.set_render_overlay(info["plan"], info["risk_ellipses"], "raltper")
+
+        k = int(obs_space["obstacles"].shape[0]) if "obstacles" in obs_space.spaces else 0
+        return cls(
+            get_scenario,
+            model,
+            n,
+            cfg,
+            n_dynamic=k,
+            alpha=float(env_cfg.get("alpha", 0.1)),
+            overlay=overlay if render is not None else None,
+        )
+
+    @classmethod
+    def default_config(cls) -> RaltperConfig:
+        """The configuration :meth:`from_env` uses when given none."""
+        return RaltperConfig()
+
+    # ------------------------------------------------------------------ SB3 interface
+    def reset(self) -> None:
+        """Forget all episodes; the next ``predict`` starts fresh ones."""
+        self._planners = [None] * self.n_envs
+        self._last_pose = [None] * self.n_envs
+
+    def _planner(self, i: int, new_episode: bool) -> RaltperPlanner:
+        planner = self._planners[i]
+        if planner is None:
+            planner = RaltperPlanner(
+                self.model,
+                self._get_scenario(i),
+                self.config,
+                n_dynamic=self.n_dynamic,
+                alpha=self.alpha,
+            )
+            self._planners[i] = planner
+        elif new_episode:
+            planner.reset(self._get_scenario(i))
+        return planner
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """SB3-style ``predict``: actions for a (batched or single) Dict observation."""
+        if not isinstance(observation, dict) or "ego" not in observation:
+            raise TypeError(
+                "RaltperPolicy.predict expects the Dict observation of a raltper_gym env "
+                "(keys 'ego', 'goal', 'obstacles', 'obstacles_mask'); do not flatten it"
+            )
+        ego = np.asarray(observation["ego"])
+        batched = ego.ndim == 2
+        n = ego.shape[0] if batched else 1
+        if n != self.n_envs:
+            raise ValueError(f"policy was built for {self.n_envs} envs, got {n} observations")
+        actions = []
+        for i in range(n):
+            obs_i = {
+                k: (np.asarray(v)[i] if batched else np.asarray(v)) for k, v in observation.items()
+            }
+            start = bool(episode_start[i]) if episode_start is not None else False
+            pose = np.asarray(obs_i["ego"], dtype=float)
+            last = self._last_pose[i]
+            if last is not None and episode_start is None:
+                v_max = float(np.max(np.abs(self.model.control_upper)))
+                if np.hypot(*(pose[:2] - last[:2])) > 3 * v_max * self.config.nmpc.dt + 0.5:
+                    start = True  # the caller reset the env without telling us
+            planner = self._planner(i, start)
+            u, info = planner.act(obs_i)
+            self._last_pose[i] = pose
+            self.last_info[i] = info
+            if self._overlay is not None:
+                self._overlay(i, info)
+            actions.append(u.astype(np.float32))
+        out = np.stack(actions) if batched else actions[0]
+        return out, state
+
+    def stats(self) -> list[dict[str, int]]:
+        """Counts per env: solves, solver failures, fallbacks, stalls, Hybrid A* searches."""
+        return [dict(p.stats) if p is not None else {} for p in self._planners]

@@ -1,0 +1,179 @@
+"""Gaussian risk regions: α → κ, risk ellipses and risk allocation (MATH.md 1, 2, 5).
+
+An obstacle centre ``o ~ N(μ, Σ)``. Requiring ``dist(E, {o : (o−μ)ᵀ Σ⁻¹ (o−μ) ≤ κ²}) ≥ d_min``
+bounds the probability of a collision at that step by α, with
+
+* ``bound="ellipse"`` (the paper): ``κ = sqrt(−2 ln α)``, the χ²₂ quantile; the centre lies in
+  the ellipse with probability exactly 1 − α;
+* ``bound="halfspace"`` (extension): ``κ = Φ⁻¹(1 − α)``; the same constraint bounds a
+  one-dimensional Gaussian event, and is tight when one face of the ego faces the obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.stats import norm
+
+from raltper_gym.geometry import Ellipse
+
+__all__ = [
+    "COV_EIG_FLOOR",
+    "RiskAllocation",
+    "RiskBound",
+    "RiskRegion",
+    "allocate_alpha",
+    "check_alpha",
+    "check_covariance",
+    "kappa",
+    "risk_region",
+]
+
+RiskBound = Literal["ellipse", "halfspace"]
+RiskAllocation = Literal["per_step", "horizon"]
+
+#: eigenvalues of a covariance below this (m²) are raised to it, so that Σ⁻¹ exists
+COV_EIG_FLOOR = 1e-10
+_SYM_TOL = 1e-9
+
+
+def check_alpha(alpha: float) -> float:
+    """``alpha`` as a float; ``ValueError`` unless it lies in the open interval (0, 1)."""
+    try:
+        a = float(alpha)
+    except (TypeError, ValueError) as err:
+        raise TypeError(f"alpha must be a number in (0, 1), got {alpha!r}") from err
+    if not 0.0 < a < 1.0 or math.isnan(a):
+        raise ValueError(f"alpha must lie in (0, 1), e.g. 0.05 for 5 %; got {alpha!r}")
+    return a
+
+
+def kappa(alpha: float, bound: RiskBound = "ellipse") -> float:
+    """The risk multiplier κ of the constraint for collision probability ``alpha``.
+
+    ``"ellipse"``: ``sqrt(−2 ln α)`` (paper); ``"halfspace"``: ``Φ⁻¹(1 − α)`` (extension).
+    """
+    a = check_alpha(alpha)
+    if bound == "ellipse":
+        return math.sqrt(-2.0 * math.log(a))
+    if bound == "halfspace":
+        return float(norm.ppf(1.0 - a))
+    raise ValueError(f"bound must be 'ellipse' or 'halfspace', got {bound!r}")
+
+
+def check_covariance(cov: np.ndarray) -> np.ndarray:
+    """Validate a 2 × 2 covariance; returns it symmetrised, eigenvalues floored.
+
+    Raises ``ValueError`` unless ``cov`` is finite, symmetric (to 1e-9 relative) and positive
+    semi-definite (eigenvalues ≥ −1e-9 · scale). Eigenvalues below :data:`COV_EIG_FLOOR` (m²)
+    are raised to it.
+    """
+    c = np.asarray(cov, dtype=float)
+    if c.shape != (2, 2):
+        raise ValueError(f"covariance must have shape (2, 2), got {c.shape}")
+    if not np.all(np.isfinite(c)):
+        raise ValueError("covariance must be finite (got NaN or inf)")
+    scale = max(1.0, float(np.max(np.abs(c))))
+    if abs(c[0, 1] - c[1, 0]) > _SYM_TOL * scale:
+        raise ValueError(f"covariance must be symmetric, got {c.tolist()}")
+    c = 0.5 * (c + c.T)
+    w, v = np.linalg.eigh(c)
+    if w[0] < -_SYM_TOL * scale:
+        raise ValueError(
+            f"covariance must be positive semi-definite; smallest eigenvalue {w[0]:.3g}"
+        )
+    w = np.maximum(w, COV_EIG_FLOOR)
+    return (v * w) @ v.T
+
+
+def allocate_alpha(
+    alpha: float, horizon: int, n_obstacles: int, allocation: RiskAllocation = "per_step"
+) -> float:
+    """The per-step, per-obstacle α used in each constraint.
+
+    ``"per_step"`` (paper): α itself. ``"horizon"``: ``α / (N · n_obstacles)``, so that by
+    Boole's inequality the whole plan collides with probability at most α.
+    """
+    a = check_alpha(alpha)
+    if allocation == "per_step":
+        return a
+    if allocation == "horizon":
+        if horizon < 1 or n_obstacles < 1:
+            raise ValueError("horizon and n_obstacles must be >= 1 for 'horizon' allocation")
+        return a / (horizon * n_obstacles)
+    raise ValueError(f"allocation must be 'per_step' or 'horizon', got {allocation!r}")
+
+
+@dataclass(frozen=True)
+class RiskRegion:
+    """The risk region ``{o : (o − μ)ᵀ Σ⁻¹ (o − μ) ≤ κ²}`` of one obstacle at one step."""
+
+    mean: np.ndarray  #: (2,) centre (m)
+    cov: np.ndarray  #: (2, 2) position covariance (m²)
+    alpha: float  #: acceptable collision probability
+    bound: RiskBound  #: which κ
+    kappa: float  #: the multiplier (dimensionless)
+
+    @property
+    def c_alpha(self) -> float:
+        """``κ²``: for the ellipse bound, ``−2 ln α`` (the χ²₂ quantile)."""
+        return self.kappa**2
+
+    @property
+    def shape(self) -> np.ndarray:
+        """``κ² Σ`` (the Σ form: ``A F⁻¹ Aᵀ``)."""
+        return self.c_alpha * self.cov
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """The paper's ``A`` (eq. 11): eigenvectors of Σ, columns by descending variance."""
+        _w, v = np.linalg.eigh(self.cov)
+        v = v[:, ::-1]
+        if np.linalg.det(v) < 0:
+            v[:, 1] = -v[:, 1]
+        return v
+
+    @property
+    def F(self) -> np.ndarray:
+        """The paper's ``F = diag(1/(c s₁²), 1/(c s₂²))`` (eqs. 12–13), matching ``rotation``."""
+        w = np.linalg.eigvalsh(self.cov)[::-1]
+        return np.diag(1.0 / (self.c_alpha * w))
+
+    @property
+    def semi_axes(self) -> np.ndarray:
+        """Semi-axes ``κ s₁ ≥ κ s₂`` (m)."""
+        return self.kappa * np.sqrt(np.linalg.eigvalsh(self.cov)[::-1])
+
+    @property
+    def angle(self) -> float:
+        """Orientation of the major axis (rad, in (−π/2, π/2])."""
+        a = self.rotation[:, 0]
+        ang = math.atan2(a[1], a[0])
+        if ang <= -math.pi / 2:
+            ang += math.pi
+        elif ang > math.pi / 2:
+            ang -= math.pi
+        return ang
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Boolean mask of which ``(n, 2)`` points lie in the region."""
+        d = np.atleast_2d(points) - self.mean
+        m = np.einsum("ni,ij,nj->n", d, np.linalg.inv(self.cov), d)
+        return m <= self.c_alpha
+
+    def as_ellipse(self) -> Ellipse:
+        """The region as a :class:`raltper_gym.geometry.Ellipse` (for distances and drawing)."""
+        return Ellipse(np.asarray(self.mean, dtype=float), self.shape)
+
+
+def risk_region(
+    mean: np.ndarray, cov: np.ndarray, alpha: float, bound: RiskBound = "ellipse"
+) -> RiskRegion:
+    """Build the :class:`RiskRegion` of ``N(mean, cov)`` at collision probability ``alpha``."""
+    mu = np.asarray(mean, dtype=float)
+    if mu.shape != (2,) or not np.all(np.isfinite(mu)):
+        raise ValueError(f"mean must be a finite (2,) vector, got {mean!r}")
+    return RiskRegion(mu, check_covariance(cov), check_alpha(alpha), bound, kappa(alpha, bound))

@@ -1,0 +1,22 @@
+"""raltper-gym: Gymnasium environments for risk-aware local trajectory planning (RALTPER).
+
+Importing the package registers the environment ids; nothing else happens at import.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+__version__ = "0.1.0"
+
+#: environment id -> (entry point, TimeLimit steps at registration)
+ENV_IDS: dict[str, tuple[str, int]] = {
+    "RaltperOpenArea-v0": ("raltper_gym.envs.open_area:OpenAreaEnv", 300),
+    "RaltperLane-v0": ("raltper_gym.envs.lane:LaneEnv", 300),
+}
+
+for _env_id, (_entry, _steps) in ENV_IDS.items():
+    if _env_id not in registry:
+        register(id=_env_id, entry_point=_entry, max_episode_steps=_steps)
+
+__all__ = ["ENV_IDS", "__version__"]

@@ -1,0 +1,1 @@
+"""One environment per module; ids are registered in :mod:`raltper_gym`."""

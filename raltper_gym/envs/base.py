@@ -1,0 +1,343 @@
+"""Shared machinery of the differential-drive environments (open area, lane)."""
+
+from __future__ import annotations
+
+import math
+from abc import abstractmethod
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from raltper_gym.config import merge_config
+from raltper_gym.dynamics import DifferentialDrive
+from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance
+from raltper_gym.obstacles import PedestrianWorld
+from raltper_gym.scenarios import Scenario
+
+__all__ = ["RaltperEnv", "check_action"]
+
+_OBS_MARGIN = 50.0  # m beyond the drivable area that observation boxes still cover
+
+
+def check_action(action: Any, space: spaces.Box) -> np.ndarray:
+    """Validate an action for ``space``: right shape, finite; returns it as float array.
+
+    Raises ``ValueError`` naming the expected shape, or the offending non-finite values.
+    """
+    try:
+        a = np.asarray(action, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(
+            f"action must be numeric with shape {space.shape}, got {action!r}"
+        ) from err
+    if a.shape != space.shape:
+        raise ValueError(
+            f"action must have shape {space.shape} (e.g. env.action_space.sample()), "
+            f"got shape {a.shape}"
+        )
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {a.tolist()} (NaN or inf)")
+    return a
+
+
+def wrap_angle(theta: float) -> float:
+    """``theta`` wrapped to ``[-π, π)``."""
+    return (theta + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+    """Base class: a differential-drive ego among static shapes and walking pedestrians.
+
+    Subclasses provide :meth:`default_config`, :meth:`_validate` and :meth:`_make_scenario`.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
+
+    #: number of dynamic-obstacle slots in the observation (zero-padded)
+    max_obstacles: int = 1
+
+    def __init__(self, config: dict[str, Any] | None = None, render_mode: str | None = None):
+        super().__init__()
+        self.config = merge_config(self.default_config(), config)
+        self._validate(self.config)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        cfg = self.config
+        self.dt = float(cfg["dt"])
+        self.model = DifferentialDrive(
+            v_max=float(cfg["v_max"]), v_min=-float(cfg["v_max"]), omega_max=float(cfg["omega_max"])
+        )
+        self._action_box = spaces.Box(
+            self.model.control_lower.astype(np.float32),
+            self.model.control_upper.astype(np.float32),
+            dtype=np.float32,
+        )
+        self.action_space = self._action_box
+        self.scenario: Scenario = self._make_scenario(np.random.default_rng(0))
+        xmin, xmax, ymin, ymax = self.scenario.bounds
+        m = _OBS_MARGIN
+        pose_low = np.array([xmin - m, ymin - m, -math.pi], dtype=np.float32)
+        pose_high = np.array([xmax + m, ymax + m, math.pi], dtype=np.float32)
+        k = self.max_obstacles
+        self._obs_low = np.array([xmin - m, ymin - m])
+        self._obs_high = np.array([xmax + m, ymax + m])
+        self.observation_space = spaces.Dict(  # type: ignore[assignment]
+            {
+                "ego": spaces.Box(pose_low, pose_high, dtype=np.float32),
+                "goal": spaces.Box(pose_low, pose_high, dtype=np.float32),
+                "obstacles": spaces.Box(
+                    np.tile(self._obs_low, (k, 1)).astype(np.float32),
+                    np.tile(self._obs_high, (k, 1)).astype(np.float32),
+                    dtype=np.float32,
+                ),
+                "obstacles_mask": spaces.MultiBinary(k),
+            }
+        )
+        self._state = np.asarray(self.scenario.start, dtype=float).copy()
+        self._world: PedestrianWorld | None = None
+        self._k = 0
+        self._renderer: Any = None
+        self._overlay: dict[str, Any] = {}
+        self._trail: list[np.ndarray] = []
+        self._prepare_static()
+
+    # ---------------------------------------------------------------- configuration
+    @classmethod
+    @abstractmethod
+    def default_config(cls) -> dict[str, Any]:
+        """The default configuration; ``config=`` is merged into it with checked keys."""
+
+    @classmethod
+    def _common_config(cls) -> dict[str, Any]:
+        return {
+            "dt": 0.1,  # s, control period
+            "max_steps": 300,  # steps before truncation (TimeLimit)
+            "v_max": 2.0,  # m/s, |v| bound
+            "omega_max": math.pi / 6,  # rad/s, |ω| bound
+            "ego_length": 3.0,  # m
+            "ego_width": 2.0,  # m
+            "goal_tolerance": 0.5,  # m
+            "alpha": 0.1,  # acceptable collision probability, drawn in the risk overlay
+            "reward": {
+                "progress": 1.0,  # per metre of progress toward the goal
+                "time": 0.01,  # per step
+                "control": 0.001,  # per unit of |u|² per step
+                "collision": 10.0,  # once, on collision
+                "offroad": 10.0,  # once, on leaving the drivable area
+                "goal": 10.0,  # once, on reaching the goal
+            },
+        }
+
+    def _validate(self, cfg: dict[str, Any]) -> None:
+        positive = ("dt", "v_max", "omega_max", "ego_length", "ego_width", "goal_tolerance")
+        for key in positive:
+            if not float(cfg[key]) > 0:
+                raise ValueError(f"config[{key!r}] must be > 0, got {cfg[key]!r}")
+        if int(cfg["max_steps"]) < 1:
+            raise ValueError(f"config['max_steps'] must be >= 1, got {cfg['max_steps']!r}")
+        if not 0.0 < float(cfg["alpha"]) < 1.0:
+            raise ValueError(f"config['alpha'] must lie in (0, 1), got {cfg['alpha']!r}")
+
+    @abstractmethod
+    def _make_scenario(self, rng: np.random.Generator) -> Scenario:
+        """Build the episode's scenario (random layouts draw from ``rng``)."""
+
+    # ---------------------------------------------------------------- static map caches
+    def _prepare_static(self) -> None:
+        sc = self.scenario
+        self._footprint = sc.footprint
+        self._fp_vertices = np.asarray(sc.footprint.vertices, dtype=float)
+        self._fp_radius = float(np.max(np.hypot(self._fp_vertices[:, 0], self._fp_vertices[:, 1])))
+        self._static: list[tuple[Shape, np.ndarray, float]] = []
+        for shape in sc.static_obstacles:
+            self._static.append((shape, *_bounding_circle(shape)))
+        self._area_A = np.asarray(sc.drivable.A, dtype=float)
+        self._area_b = np.asarray(sc.drivable.b, dtype=float)
+
+    # ---------------------------------------------------------------- episode
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        limit = None if self.spec is None else self.spec.max_episode_steps
+        if limit is not None and limit < int(self.config["max_steps"]):
+            gym.logger.warn(
+                f"config['max_steps'] = {self.config['max_steps']} exceeds the TimeLimit of "
+                f"{limit} steps; pass max_episode_steps={self.config['max_steps']} to gym.make"
+            )
+        self.scenario = self._make_scenario(self.np_random)
+        self._prepare_static()
+        self._state = np.asarray(self.scenario.start, dtype=float).copy()
+        world_rng = np.random.default_rng(int(self.np_random.integers(0, 2**63 - 1)))
+        self._world = PedestrianWorld(self.scenario.pedestrians, self.dt, world_rng)
+        self._k = 0
+        self._overlay = {}
+        self._trail = [self._state.copy()]
+        self._prev_goal_dist = self._goal_distance()
+        info = self._evaluate(np.zeros(2))[0]
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), info
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._world is None:
+            raise RuntimeError("call env.reset() before env.step()")
+        a = check_action(action, self._action_box)
+        u = np.clip(a, self.model.control_lower, self.model.control_upper)
+        s = self.model.step(self._state, u, self.dt)
+        s[2] = wrap_angle(float(s[2]))
+        self._state = s
+        self._k += 1
+        self._trail.append(s.copy())
+        info, terms = self._evaluate(u)
+        w = self.config["reward"]
+        goal_dist = info["distance_to_goal"]
+        reward = w["progress"] * (self._prev_goal_dist - goal_dist)
+        reward -= w["time"] + w["control"] * float(u @ u)
+        self._prev_goal_dist = goal_dist
+        if info["collision"]:
+            reward -= w["collision"]
+        if info["offroad"]:
+            reward -= w["offroad"]
+        if info["is_success"]:
+            reward += w["goal"]
+        terminated = bool(info["is_success"] or info["collision"] or info["offroad"])
+        truncated = not terminated and self._k >= int(self.config["max_steps"])
+        info["reward_terms"] = terms
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), float(reward), terminated, truncated, info
+
+    # ---------------------------------------------------------------- quantities
+    def _goal_distance(self) -> float:
+        g = self.scenario.goal
+        return math.hypot(self._state[0] - g[0], self._state[1] - g[1])
+
+    def ego_polygon(self) -> Polygon:
+        """The ego footprint at the current pose (world frame)."""
+        return self._footprint.transformed(self._state[:3])
+
+    def pedestrian_positions(self) -> np.ndarray:
+        """True pedestrian centres now, ``(n, 2)`` (m). For plotting and tests, not policies."""
+        if self._world is None or self._world.n == 0:
+            return np.zeros((0, 2))
+        return self._world.true(self._k).copy()
+
+    def _evaluate(self, u: np.ndarray) -> tuple[dict[str, Any], dict[str, float]]:
+        x, y, th = float(self._state[0]), float(self._state[1]), float(self._state[2])
+        c, s = math.cos(th), math.sin(th)
+        v = self._fp_vertices
+        corners = np.column_stack((x + c * v[:, 0] - s * v[:, 1], y + s * v[:, 0] + c * v[:, 1]))
+        offroad = bool(np.any(corners @ self._area_A.T > self._area_b + 1e-6))
+        ego = self.ego_polygon()
+        clearance = math.inf
+        bounds: list[tuple[float, Shape]] = []
+        for shape, oc, orad in self._static:
+            lb = math.hypot(oc[0] - x, oc[1] - y) - self._fp_radius - orad
+            bounds.append((lb, shape))
+        if self._world is not None and self._world.n:
+            for p, model in zip(self._world.true(self._k), self.scenario.pedestrians, strict=True):
+                lb = math.hypot(p[0] - x, p[1] - y) - self._fp_radius - model.radius
+                bounds.append((lb, Disk(p, model.radius)))
+        bounds.sort(key=lambda t: t[0])
+        for lb, shape in bounds:
+            if lb >= clearance:
+                break
+            clearance = min(clearance, distance(ego, shape))
+        collision = clearance <= 0.0
+        goal_dist = self._goal_distance()
+        success = goal_dist <= float(self.config["goal_tolerance"]) and not collision
+        info: dict[str, Any] = {
+            "is_success": bool(success),
+            "collision": bool(collision),
+            "offroad": offroad,
+            "cost": 1.0 if (collision or offroad) else 0.0,
+            "clearance": float(clearance),
+            "distance_to_goal": goal_dist,
+            "true_obstacles": self.pedestrian_positions(),
+            "time": self._k * self.dt,
+        }
+        terms = {"control_sq": float(u @ u)}
+        return info, terms
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        k = self.max_obstacles
+        obstacles = np.zeros((k, 2), dtype=np.float32)
+        mask = np.zeros(k, dtype=np.int8)
+        if self._world is not None and self._world.n:
+            meas = np.clip(self._world.measured(self._k), self._obs_low, self._obs_high)
+            n = min(k, meas.shape[0])
+            obstacles[:n] = meas[:n]
+            mask[:n] = 1
+        g = self.scenario.goal
+        ego = np.array([self._state[0], self._state[1], self._state[2]], dtype=np.float32)
+        return {
+            "ego": ego,
+            "goal": np.asarray(g, dtype=np.float32),
+            "obstacles": obstacles,
+            "obstacles_mask": mask,
+        }
+
+    # ---------------------------------------------------------------- rendering
+    def set_render_overlay(
+        self,
+        plan: np.ndarray | None = None,
+        ellipses: Sequence[Ellipse] = (),
+        label: str | None = None,
+    ) -> None:
+        """Hook for planners: draw ``plan`` (``(M, ≥2)`` planned states, m) and risk ``ellipses``.
+
+        The overlay stays until the next call or ``reset``; pass nothing to clear it.
+        """
+        self._overlay = {
+            "plan": None if plan is None else np.asarray(plan, dtype=float),
+            "ellipses": tuple(ellipses),
+            "label": label,
+        }
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' or "
+                "'human' to gym.make"
+            )
+            return None
+        from raltper_gym.rendering import Renderer
+
+        obs = self._observation()
+        if self._renderer is None:
+            self._renderer = Renderer(self.scenario, human=self.render_mode == "human")
+        frame = self._renderer.draw(
+            scenario=self.scenario,
+            ego=self.ego_polygon(),
+            trail=np.array(self._trail),
+            pedestrians_true=self.pedestrian_positions(),
+            pedestrians_measured=obs["obstacles"][obs["obstacles_mask"].astype(bool)],
+            radii=[m.radius for m in self.scenario.pedestrians],
+            overlay=self._overlay,
+            title=f"t = {self._k * self.dt:4.1f} s",
+        )
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _bounding_circle(shape: Shape) -> tuple[np.ndarray, float]:
+    if isinstance(shape, Disk):
+        return np.asarray(shape.center, dtype=float), float(shape.radius)
+    if isinstance(shape, Ellipse):
+        return np.asarray(shape.center, dtype=float), float(np.max(shape.semi_axes))
+    c = np.asarray(shape.centroid, dtype=float)
+    return c, float(shape.circumradius(c))

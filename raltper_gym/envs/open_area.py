@@ -1,0 +1,109 @@
+"""RaltperOpenArea-v0: the paper's complex, static, mixed environment (section IV-A)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from raltper_gym.envs.base import RaltperEnv
+from raltper_gym.scenarios import Scenario, open_area_paper, open_area_random
+
+__all__ = ["OpenAreaEnv"]
+
+_LAYOUTS = ("paper", "random")
+
+
+class OpenAreaEnv(RaltperEnv):
+    """
+    ## Description
+
+    A walled 12 m × 12 m area (``x, y ∈ [0, 12]`` m) with a rectangle, a triangle, a pentagon
+    (convex polygons) and an ellipse (paper, section IV-A). The 3 m × 2 m differential-drive
+    ego drives from ``(2, 2, π/4)`` to ``(10, 10, π/4)``. With ``layout="paper"`` the
+    narrowest free gap between two obstacles is 2.6 m, between the rectangle and the pentagon,
+    and lies on the short route: the rectangular ego fits through it (0.3 m each side when
+    aligned), a disk covering the ego (diameter √13 ≈ 3.61 m) does not and has to detour.
+    With ``layout="random"`` each reset draws convex obstacles from ``self.np_random`` around
+    a guaranteed free corridor (4 m wide) from start to goal.
+
+    ## Action Space
+
+    ``Box([-2, -π/6], [2, π/6], (2,), float32)``: linear speed ``v`` (m/s) and yaw rate ``ω``
+    (rad/s). Out-of-range actions are clipped; NaN/inf or a wrong shape raise ``ValueError``.
+
+    ## Observation Space
+
+    ``Dict``:
+
+    | key | shape | meaning |
+    |-----|-------|---------|
+    | ``ego`` | (3,) | ego pose ``x, y`` (m), ``θ`` (rad, in [-π, π)) |
+    | ``goal`` | (3,) | goal pose |
+    | ``obstacles`` | (1, 2) | measured centres of dynamic obstacles (none here: zeros) |
+    | ``obstacles_mask`` | (1,) | all 0: the obstacles are static, in ``env.unwrapped.scenario`` |
+
+    ## Rewards
+
+    Per step: ``progress · Δ(distance to goal) − time − control · |u|²``; ``− collision`` on
+    touching an obstacle, ``− offroad`` on leaving the area, ``+ goal`` on arrival. Weights
+    under ``config["reward"]``.
+
+    ## Starting State
+
+    Ego at ``(2, 2, π/4)``, at rest.
+
+    ## Episode End
+
+    Terminated on reaching the goal (centre within 0.5 m), a collision (exact geometry) or a
+    footprint corner leaving the area. Truncated after ``max_steps`` (300 = 30 s) by the
+    TimeLimit wrapper.
+
+    ## Uncertainty
+
+    None in the paper layout: the obstacles are known exactly (a planner treats the ellipse
+    as a fixed ellipse, κ = 1).
+
+    ## Info
+
+    ``is_success``, ``collision``, ``offroad``, ``cost``, ``clearance`` (m, exact distance
+    from the footprint to the nearest obstacle), ``distance_to_goal``, ``time``,
+    ``true_obstacles``, ``reward_terms``.
+
+    ## Arguments
+
+    ``gym.make("RaltperOpenArea-v0", render_mode=None | "rgb_array" | "human", config={...})``
+    with keys ``layout`` (``"paper"`` or ``"random"``), ``n_random_obstacles``, ``dt``,
+    ``max_steps``, ``v_max``, ``omega_max``, ``ego_length``, ``ego_width``,
+    ``goal_tolerance``, ``alpha``, ``reward``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    max_obstacles = 1
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        cfg = cls._common_config()
+        cfg.update({"layout": "paper", "n_random_obstacles": 4})
+        return cfg
+
+    def _validate(self, cfg: dict[str, Any]) -> None:
+        super()._validate(cfg)
+        if cfg["layout"] not in _LAYOUTS:
+            raise ValueError(f"config['layout'] must be one of {_LAYOUTS}, got {cfg['layout']!r}")
+        if int(cfg["n_random_obstacles"]) < 0:
+            raise ValueError("config['n_random_obstacles'] must be >= 0")
+        if float(cfg["ego_length"]) > 6 or float(cfg["ego_width"]) > 6:
+            raise ValueError("the ego must be smaller than half the 12 m area (6 m)")
+
+    def _make_scenario(self, rng: np.random.Generator) -> Scenario:
+        cfg = self.config
+        length, width, dt = float(cfg["ego_length"]), float(cfg["ego_width"]), float(cfg["dt"])
+        if cfg["layout"] == "paper":
+            return open_area_paper(dt=dt, length=length, width=width)
+        return open_area_random(
+            rng, dt=dt, length=length, width=width, n_obstacles=int(cfg["n_random_obstacles"])
+        )

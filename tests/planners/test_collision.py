@@ -1,0 +1,190 @@
+"""Dual collision constraints: strong duality against exact geometry, warm starts, risk bound."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import minimize_scalar
+
+from planners.collision import (
+    dual_distance,
+    ellipse_block,
+    ellipse_dual_guess,
+    polygon_dual_guess,
+)
+from planners.risk import kappa
+from raltper_gym.geometry import Ellipse, Polygon, distance, rotation
+
+EGO = Polygon.rectangle(3.0, 2.0)
+
+poses = st.tuples(st.floats(-6, 6), st.floats(-6, 6), st.floats(-math.pi, math.pi)).map(np.array)
+
+
+@st.composite
+def covariances(draw: st.DrawFn) -> np.ndarray:
+    s1 = draw(st.floats(0.05, 1.5))
+    s2 = draw(st.floats(0.05, 1.5))
+    phi = draw(st.floats(0, math.pi))
+    R = rotation(phi)
+    return R @ np.diag([s1**2, s2**2]) @ R.T
+
+
+@st.composite
+def polygons(draw: st.DrawFn) -> Polygon:
+    n = draw(st.integers(3, 7))
+    r = draw(st.floats(0.3, 2.0))
+    c = (draw(st.floats(-4, 4)), draw(st.floats(-4, 4)))
+    return Polygon.regular(n, r, center=c, heading=draw(st.floats(0, 2 * math.pi)))
+
+
+@settings(max_examples=200, deadline=None)
+@given(pose=poses, cov=covariances(), mean=st.tuples(st.floats(-5, 5), st.floats(-5, 5)))
+def test_strong_duality_ellipse(pose: np.ndarray, cov: np.ndarray, mean: tuple) -> None:
+    k = kappa(0.1)
+    ell = Ellipse(np.array(mean), k**2 * cov)
+    exact = distance(EGO.transformed(pose), ell)
+    dual = dual_distance(EGO, pose, ell)
+    if exact > 1e-6:
+        assert dual == pytest.approx(exact, abs=1e-5)
+    else:
+        assert dual <= 1e-6
+
+
+@settings(max_examples=200, deadline=None)
+@given(pose=poses, poly=polygons())
+def test_strong_duality_polygon(pose: np.ndarray, poly: Polygon) -> None:
+    exact = distance(EGO.transformed(pose), poly)
+    dual = dual_distance(EGO, pose, poly)
+    if exact > 1e-6:
+        assert dual == pytest.approx(exact, abs=1e-5)
+    else:
+        assert dual <= 1e-6
+
+
+def _minkowski_distance(ego: Polygon, poly: Polygon, shape: np.ndarray) -> float:
+    """dist(ego, poly ⊕ ellipse(shape)) by maximising the separating-hyperplane gap."""
+
+    def gap(phis: np.ndarray) -> np.ndarray:
+        n = np.column_stack((np.cos(phis), np.sin(phis)))
+        return (
+            (ego.vertices @ n.T).min(axis=0)
+            - (poly.vertices @ n.T).max(axis=0)
+            - np.sqrt(np.einsum("ni,ij,nj->n", n, shape, n))
+        )
+
+    phis = np.linspace(0, 2 * math.pi, 20001)
+    best = phis[int(np.argmax(gap(phis)))]
+    step = phis[1] - phis[0]
+    res = minimize_scalar(
+        lambda p: -gap(np.array([p]))[0],
+        bounds=(best - step, best + step),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
+    return float(max(-res.fun, gap(np.array([best]))[0], 0.0))
+
+
+@settings(max_examples=60, deadline=None)
+@given(pose=poses, poly=polygons(), cov=covariances())
+def test_gaussian_polygon_dual_is_distance_to_inflated_polygon(
+    pose: np.ndarray, poly: Polygon, cov: np.ndarray
+) -> None:
+    k = kappa(0.05)
+    truth = _minkowski_distance(EGO.transformed(pose), poly, k**2 * cov)
+    dual = dual_distance(EGO, pose, poly, cov=cov, kappa=k)
+    if truth > 1e-6:
+        assert dual == pytest.approx(truth, abs=1e-5)
+    else:
+        assert dual <= 1e-6
+
+
+@settings(max_examples=50, deadline=None)
+@given(pose=poses, poly=polygons())
+def test_geometric_warm_start_is_dual_feasible(pose: np.ndarray, poly: Polygon) -> None:
+    lam, mu = polygon_dual_guess(EGO, pose, poly)
+    R = rotation(float(pose[2]))
+    assert np.all(lam >= 0) and np.all(mu >= 0)
+    np.testing.assert_allclose(EGO.A.T @ mu + R.T @ poly.A.T @ lam, 0.0, atol=1e-9)
+    assert np.linalg.norm(poly.A.T @ lam) <= 1 + 1e-9
+    # and, when separated, it attains the distance (closest-point direction)
+    value = (poly.A @ pose[:2] - poly.b) @ lam - EGO.b @ mu
+    exact = distance(EGO.transformed(pose), poly)
+    assert value <= exact + 1e-9
+    if exact > 1e-3:
+        assert value == pytest.approx(exact, abs=1e-6)
+
+
+def test_ellipse_warm_start_from_centres_is_feasible() -> None:
+    lam, mu = ellipse_dual_guess(EGO, np.array([0.0, 0.0, 0.4]), mean=np.array([3.0, 1.0]))
+    R = rotation(0.4)
+    assert np.linalg.norm(lam) == pytest.approx(1.0)
+    np.testing.assert_allclose(EGO.A.T @ mu + R.T @ lam, 0.0, atol=1e-12)
+    assert np.all(mu >= 0)
+
+
+@pytest.mark.parametrize("smooth", [False, True])
+def test_casadi_block_is_satisfied_exactly_at_distance(smooth: bool) -> None:
+    """The symbolic block, evaluated at the geometric duals, reproduces the exact distance."""
+    pose = np.array([0.0, 0.0, 0.3])
+    mean = np.array([4.0, 1.0])
+    cov = np.array([[0.3, 0.1], [0.1, 0.2]])
+    k = kappa(0.1)
+    ell = Ellipse(mean, k**2 * cov)
+    lam_v, mu_v = ellipse_dual_guess(EGO, pose, ell)
+    t, th = ca.SX.sym("t", 2), ca.SX.sym("th")
+    lam, mu = ca.SX.sym("lam", 2), ca.SX.sym("mu", 4)
+    blk = ellipse_block(
+        t,
+        th,
+        lam,
+        mu,
+        EGO.A,
+        EGO.b,
+        ca.DM(mean),
+        ca.DM(cov),
+        k,
+        0.0,
+        eps=0.0 if smooth else 1e-12,
+        smooth=smooth,
+    )
+    f = ca.Function("g", [t, th, lam, mu], [ca.vertcat(*blk.g)])
+    g = np.asarray(f(pose[:2], pose[2], lam_v, mu_v)).ravel()
+    exact = distance(EGO.transformed(pose), ell)
+    if smooth:
+        assert g[blk.distance_rows[0]] == pytest.approx(exact + k * math.sqrt(lam_v @ cov @ lam_v))
+        assert g[blk.distance_rows[1]] >= 0
+    else:
+        assert g[blk.distance_rows[0]] == pytest.approx(exact, abs=1e-6)
+    eq = [i for i in range(len(blk.g)) if blk.lbg[i] == blk.ubg[i] == 0.0]
+    np.testing.assert_allclose(g[eq], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("alpha", [0.05, 0.1])
+def test_risk_bound_monte_carlo_on_the_boundary(alpha: float) -> None:
+    """Ego exactly on the constraint boundary: collision frequency ≤ α for both bounds, and
+    the half-space bound's frequency is closer to α (face-on, where it is tight)."""
+    r = 0.3
+    cov = np.diag([0.2**2, 0.15**2])
+    rng = np.random.default_rng(7)
+    n = 200_000
+    se = math.sqrt(alpha * (1 - alpha) / n)
+    freqs = {}
+    for bound in ("ellipse", "halfspace"):
+        k = kappa(alpha, bound)  # type: ignore[arg-type]
+        mean = np.array([1.5 + r + k * math.sqrt(cov[0, 0]), 0.0])  # in front of the front face
+        region = Ellipse(mean, k**2 * cov)
+        assert distance(EGO, region) == pytest.approx(r, abs=1e-6)  # on the boundary
+        assert dual_distance(EGO, np.zeros(3), region) == pytest.approx(r, abs=1e-5)
+        centres = rng.multivariate_normal(mean, cov, size=n)
+        # disk of radius r at each centre hits the ego rectangle [-1.5, 1.5] x [-1, 1]
+        dx = np.maximum(np.abs(centres[:, 0]) - 1.5, 0.0)
+        dy = np.maximum(np.abs(centres[:, 1]) - 1.0, 0.0)
+        freqs[bound] = float(np.mean(np.hypot(dx, dy) <= r))
+        assert freqs[bound] <= alpha + 3 * se
+    assert abs(freqs["halfspace"] - alpha) < abs(freqs["ellipse"] - alpha)
+    assert freqs["halfspace"] == pytest.approx(alpha, abs=4 * se + 0.01)

@@ -1,0 +1,384 @@
+"""Tests of the Hybrid A* initial path search (planners/hybrid_astar.py)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.hybrid_astar import (
+    FootprintChecker,
+    HybridAStar,
+    HybridAStarConfig,
+    HybridAStarResult,
+    PathPiece,
+    dubins_path,
+    dubins_paths,
+    hybrid_astar,
+    integrate_pieces,
+    pieces_length,
+    reeds_shepp_path,
+    reeds_shepp_paths,
+    sample_pieces,
+)
+from raltper_gym.geometry import Disk, Polygon, Shape, distance, footprint_at
+from raltper_gym.scenarios import Scenario, open_area_paper
+
+GAP_CENTRE = np.array([7.0, 5.0])
+DISK_RADIUS = math.sqrt(13.0) / 2.0  # the ego's enclosing disk (RAFTER comparison)
+
+
+def disk_footprint() -> Polygon:
+    """A 32-gon circumscribing the disk of radius √13/2 (so it contains that disk)."""
+    return Polygon.regular(32, DISK_RADIUS / math.cos(math.pi / 32), center=(0.0, 0.0), heading=0.0)
+
+
+def pose_clearance(
+    body: Polygon, pose: np.ndarray, obstacles: tuple[Shape, ...], drivable: Polygon
+) -> float:
+    """Ground truth from the geometry module: the distance from the footprint at ``pose`` to
+    the nearest obstacle, or -1 when a corner leaves the drivable area."""
+    placed = footprint_at(body, pose)
+    if not all(drivable.contains(v) for v in placed.vertices):
+        return -1.0
+    return min((distance(placed, o) for o in obstacles), default=math.inf)
+
+
+def assert_path_valid(
+    result: HybridAStarResult,
+    body: Polygon,
+    scenario: Scenario,
+    start: np.ndarray,
+    goal: np.ndarray,
+    config: HybridAStarConfig,
+    substeps: int = 3,
+) -> None:
+    path = result.path
+    assert result.success, result.message
+    assert path.ndim == 2 and path.shape[1] == 3 and len(path) >= 2
+    assert result.directions.shape == (len(path),)
+    assert set(np.unique(result.directions)) <= {-1, 1}
+    np.testing.assert_allclose(path[0], start, atol=1e-9)
+    end_err = math.hypot(*(path[-1, :2] - goal[:2]))
+    assert end_err <= config.goal_xy_tolerance + 1e-9
+    if config.goal_heading_tolerance is not None:
+        heading_err = abs((path[-1, 2] - goal[2] + math.pi) % (2 * math.pi) - math.pi)
+        assert heading_err <= config.goal_heading_tolerance + 1e-9
+    steps = np.hypot(*np.diff(path[:, :2], axis=0).T)
+    assert steps.max() <= config.path_resolution + 1e-9
+    assert result.length == pytest.approx(steps.sum(), rel=0.02)
+    # every output pose, and sub-samples between consecutive poses, collision-free (exact)
+    obstacles = scenario.static_obstacles
+    for i in range(len(path)):
+        poses = [path[i]]
+        if i + 1 < len(path):
+            poses += [path[i] + (path[i + 1] - path[i]) * k / substeps for k in range(1, substeps)]
+        for pose in poses:
+            clearance = pose_clearance(body, pose, obstacles, scenario.drivable)
+            assert clearance > config.collision_margin, (i, pose, clearance)
+
+
+@pytest.fixture(scope="module")
+def scenario() -> Scenario:
+    return open_area_paper()
+
+
+@pytest.fixture(scope="module")
+def ego_result(scenario: Scenario) -> HybridAStarResult:
+    return hybrid_astar(scenario)
+
+
+@pytest.fixture(scope="module")
+def disk_result(scenario: Scenario) -> HybridAStarResult:
+    planner = HybridAStar(disk_footprint(), scenario.static_obstacles, scenario.drivable)
+    return planner.plan(scenario.start, scenario.goal)
+
+
+# --- the paper's open area --------------------------------------------------------------------
+
+
+def test_ego_path_is_valid(scenario: Scenario, ego_result: HybridAStarResult) -> None:
+    assert_path_valid(
+        ego_result, scenario.footprint, scenario, scenario.start, scenario.goal, HybridAStarConfig()
+    )
+    assert ego_result.message == "path found"
+    assert ego_result.time_s < HybridAStarConfig().time_budget_s
+
+
+def test_ego_takes_the_gap(ego_result: HybridAStarResult) -> None:
+    """The 3 m x 2 m ego fits the 2.6 m gap, so the short route goes through it."""
+    gap_distance = np.hypot(*(ego_result.path[:, :2] - GAP_CENTRE).T).min()
+    assert gap_distance < 0.5
+    assert ego_result.length < 12.5
+
+
+def test_disk_footprint_detours(
+    scenario: Scenario, ego_result: HybridAStarResult, disk_result: HybridAStarResult
+) -> None:
+    """The enclosing disk (diameter 3.61 m) does not fit the gap and must go round."""
+    body = disk_footprint()
+    assert_path_valid(
+        disk_result, body, scenario, scenario.start, scenario.goal, HybridAStarConfig()
+    )
+    gap_distance = np.hypot(*(disk_result.path[:, :2] - GAP_CENTRE).T).min()
+    assert gap_distance > 2.0
+    assert disk_result.length > ego_result.length + 1.0
+
+
+def test_swept_path_keeps_the_margin(scenario: Scenario) -> None:
+    cfg = HybridAStarConfig(collision_margin=0.1)
+    result = hybrid_astar(scenario, cfg)
+    assert_path_valid(result, scenario.footprint, scenario, scenario.start, scenario.goal, cfg)
+
+
+def test_forward_only_uses_no_reverse(scenario: Scenario) -> None:
+    cfg = HybridAStarConfig(allow_reverse=False)
+    result = hybrid_astar(scenario, cfg)
+    assert_path_valid(result, scenario.footprint, scenario, scenario.start, scenario.goal, cfg)
+    assert np.all(result.directions == 1)
+
+
+def test_reverse_into_a_pocket() -> None:
+    """Goal facing out of a dead-end corridor: reachable only by backing in."""
+    sc = _dead_end_corridor()
+    start = np.array([2.0, 6.0, 0.0])
+    goal = np.array([10.3, 6.0, math.pi])
+    cfg = HybridAStarConfig(time_budget_s=5.0)
+    result = HybridAStar.from_scenario(sc, cfg).plan(start, goal)
+    assert_path_valid(result, sc.footprint, sc, start, goal, cfg)
+    assert np.any(result.directions == -1)
+
+
+def test_planner_is_reusable_and_caches_the_goal_table(scenario: Scenario) -> None:
+    planner = HybridAStar.from_scenario(scenario)
+    first = planner.plan(scenario.start, scenario.goal)
+    second = planner.plan(scenario.start, scenario.goal)
+    assert first.success and second.success
+    assert second.heuristic_time_s == 0.0
+    np.testing.assert_allclose(first.path, second.path)
+    assert planner.build_time_s > 0.0
+
+
+# --- failures ---------------------------------------------------------------------------------
+
+
+def test_goal_in_collision_fails_immediately(scenario: Scenario) -> None:
+    planner = HybridAStar.from_scenario(scenario)
+    t0 = time.perf_counter()
+    result = planner.plan(scenario.start, np.array([5.5, 6.5, 0.0]))  # on the rectangle
+    assert time.perf_counter() - t0 < 0.05
+    assert not result.success
+    assert result.message == "goal in collision"
+    assert result.expansions == 0
+    assert result.path.shape == (0, 3) and result.directions.shape == (0,)
+
+
+def test_goal_outside_drivable_fails(scenario: Scenario) -> None:
+    result = HybridAStar.from_scenario(scenario).plan(scenario.start, [11.5, 6.0, 0.0])
+    assert not result.success and result.message == "goal in collision"
+
+
+def test_start_in_collision_fails_immediately(scenario: Scenario) -> None:
+    result = hybrid_astar(scenario, start=np.array([7.0, 5.0, 0.0]))  # across the gap
+    assert not result.success
+    assert result.message == "start in collision"
+    assert result.time_s < 0.05
+
+
+def test_enclosed_goal_fails_fast() -> None:
+    """A goal walled in (gaps far narrower than the ego) is unreachable."""
+    walls = (
+        Polygon.rectangle(6.0, 0.4, center=(9.0, 11.0)),
+        Polygon.rectangle(6.0, 0.4, center=(9.0, 7.0)),
+        Polygon.rectangle(0.4, 3.4, center=(6.2, 9.0)),
+        Polygon.rectangle(0.4, 3.4, center=(11.8, 9.0)),
+    )
+    sc = _scenario(walls)
+    cfg = HybridAStarConfig(time_budget_s=0.5)
+    planner = HybridAStar.from_scenario(sc, cfg)
+    result = planner.plan(np.array([2.0, 2.0, 0.0]), np.array([9.0, 9.0, 0.0]))
+    assert not result.success
+    assert result.message.startswith("no path exists")
+    assert result.time_s <= cfg.time_budget_s + 0.1
+
+
+def test_unreachable_goal_fails_quickly_when_the_space_is_small() -> None:
+    """Forward only, the goal facing out of a dead-end corridor cannot be reached (one must
+    back in, and the map is too cramped to turn around), yet the holonomic relaxation sees a
+    way: the search exhausts the space."""
+    sc = _dead_end_corridor()
+    cfg = HybridAStarConfig(allow_reverse=False, time_budget_s=1.0)
+    result = HybridAStar.from_scenario(sc, cfg).plan([2.0, 6.0, 0.0], [10.3, 6.0, math.pi])
+    assert not result.success
+    assert result.message in ("time budget exhausted", "no path exists (search space exhausted)")
+    assert result.expansions > 0
+    assert result.time_s <= cfg.time_budget_s + 0.1
+
+
+def test_unreachable_goal_stops_at_the_time_budget() -> None:
+    """The same dead end at the edge of a 30 m x 30 m map: too many poses to exhaust."""
+    sc = _dead_end_corridor(size=30.0)
+    cfg = HybridAStarConfig(allow_reverse=False, time_budget_s=0.3)
+    planner = HybridAStar.from_scenario(sc, cfg)
+    t0 = time.perf_counter()
+    result = planner.plan([5.0, 15.0, 0.0], [28.3, 15.0, math.pi])
+    wall = time.perf_counter() - t0
+    assert not result.success
+    assert result.message == "time budget exhausted"
+    assert wall <= cfg.time_budget_s + 0.1
+
+
+def test_time_budget_returns_the_best_path_so_far() -> None:
+    """With a strict optimality bound the search keeps improving; at the budget it returns
+    the best path it has instead of failing."""
+    sc = _dead_end_corridor(size=30.0)
+    cfg = HybridAStarConfig(suboptimality=0.0, time_budget_s=0.3)
+    result = HybridAStar.from_scenario(sc, cfg).plan([5.0, 15.0, 0.0], [28.3, 15.0, math.pi])
+    assert result.success
+    assert result.message.startswith("path found")
+    assert result.time_s <= cfg.time_budget_s + 0.1
+
+
+def test_config_rejects_bad_values() -> None:
+    with pytest.raises(ValueError, match="n_steer"):
+        HybridAStarConfig(n_steer=4)
+    with pytest.raises(ValueError, match="min_turn_radius"):
+        HybridAStarConfig(min_turn_radius=0.0)
+    with pytest.raises(ValueError, match="reverse_penalty"):
+        HybridAStarConfig(reverse_penalty=0.5)
+
+
+# --- exact collision checks -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.2])
+@pytest.mark.parametrize("body", ["ego", "disk", "skewed"])
+def test_checker_agrees_with_geometry(scenario: Scenario, margin: float, body: str) -> None:
+    footprint = {
+        "ego": scenario.footprint,
+        "disk": disk_footprint(),
+        "skewed": Polygon.from_vertices(np.array([[-1.0, -0.5], [2.0, -0.8], [2.2, 0.6], [-0.8, 0.9]])),
+    }[body]
+    obstacles = (*scenario.static_obstacles, Disk(np.array([9.0, 3.0]), 0.8))
+    checker = FootprintChecker(footprint, obstacles, scenario.drivable, margin=margin)
+    rng = np.random.default_rng(1)
+    poses = np.column_stack([rng.uniform(-1.0, 13.0, (1500, 2)), rng.uniform(-4.0, 4.0, 1500)])
+    n_free = 0
+    for pose in poses:
+        truth = pose_clearance(footprint, pose, obstacles, scenario.drivable) > margin
+        assert checker.pose_free(pose) == truth, pose
+        n_free += truth
+    assert 0 < n_free < len(poses)
+
+
+# --- analytic paths ---------------------------------------------------------------------------
+
+poses = st.tuples(
+    st.floats(-10.0, 10.0), st.floats(-10.0, 10.0), st.floats(-math.pi, math.pi)
+)
+
+
+def _angle_err(a: float, b: float) -> float:
+    return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
+
+
+@settings(max_examples=300, deadline=None)
+@given(start=poses, goal=poses, radius=st.floats(0.5, 5.0))
+def test_reeds_shepp_endpoints_and_length(
+    start: tuple[float, float, float], goal: tuple[float, float, float], radius: float
+) -> None:
+    pieces = reeds_shepp_path(start, goal, radius)
+    end = integrate_pieces(start, pieces)
+    np.testing.assert_allclose(end[:2], goal[:2], atol=1e-6)
+    assert _angle_err(end[2], goal[2]) < 1e-6
+    length = pieces_length(pieces)
+    assert length >= math.hypot(goal[0] - start[0], goal[1] - start[1]) - 1e-9
+    assert all(abs(p.curvature) in (0.0, pytest.approx(1.0 / radius)) for p in pieces)
+    # reversible: the way back is as long; never longer than the forward-only optimum
+    back = pieces_length(reeds_shepp_path(goal, start, radius))
+    assert back == pytest.approx(length, rel=1e-6, abs=1e-6)
+    assert length <= pieces_length(dubins_path(start, goal, radius)) + 1e-6
+
+
+@settings(max_examples=300, deadline=None)
+@given(start=poses, goal=poses, radius=st.floats(0.5, 5.0))
+def test_dubins_endpoints_and_forward_only(
+    start: tuple[float, float, float], goal: tuple[float, float, float], radius: float
+) -> None:
+    paths = dubins_paths(start, goal, radius)
+    assert paths
+    for pieces in paths:
+        end = integrate_pieces(start, pieces)
+        np.testing.assert_allclose(end[:2], goal[:2], atol=1e-6)
+        assert _angle_err(end[2], goal[2]) < 1e-6
+        assert all(p.length >= 0.0 for p in pieces)
+    lengths = [pieces_length(p) for p in paths]
+    assert np.all(np.diff(lengths) >= -1e-9)
+    assert lengths[0] >= math.hypot(goal[0] - start[0], goal[1] - start[1]) - 1e-9
+
+
+def test_straight_line_lengths_equal_distance() -> None:
+    start, goal = (1.0, 2.0, 0.3), (1.0 + 5.0 * math.cos(0.3), 2.0 + 5.0 * math.sin(0.3), 0.3)
+    for solve in (reeds_shepp_path, dubins_path):
+        pieces = solve(start, goal, 2.0)
+        assert pieces_length(pieces) == pytest.approx(5.0, abs=1e-9)
+        assert len(pieces) == 1 and pieces[0].curvature == 0.0
+    back = reeds_shepp_path((0.0, 0.0, 0.0), (-3.0, 0.0, 0.0), 2.0)  # straight back
+    assert len(back) == 1 and back[0].curvature == 0.0
+    assert back[0].length == pytest.approx(-3.0)
+
+
+def test_known_reeds_shepp_lengths() -> None:
+    # a half circle to the left
+    assert pieces_length(reeds_shepp_path((0, 0, 0), (0, 2, math.pi), 1.0)) == pytest.approx(
+        math.pi
+    )
+    # the RS paths come sorted and all reach the goal
+    paths = reeds_shepp_paths((0, 0, 0), (1.0, 1.0, math.pi / 2), 1.0)
+    lengths = [pieces_length(p) for p in paths]
+    assert np.all(np.diff(lengths) >= -1e-9) and lengths[0] == pytest.approx(math.pi / 2)
+
+
+def test_sample_pieces_spacing_and_cusps() -> None:
+    pieces = [PathPiece(0.5, 1.05), PathPiece(0.0, 0.5), PathPiece(-0.5, -0.75)]
+    path, dirs = sample_pieces((0.0, 0.0, 0.0), pieces, 0.1)
+    np.testing.assert_allclose(path[0], [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(path[-1], integrate_pieces((0, 0, 0), pieces), atol=1e-12)
+    steps = np.hypot(*np.diff(path[:, :2], axis=0).T)
+    assert steps.max() <= 0.1 + 1e-12 and steps.min() > 0.05
+    cusp = integrate_pieces((0, 0, 0), pieces[:2])
+    i = int(np.argmin(np.hypot(*(path[:, :2] - cusp[:2]).T)))
+    np.testing.assert_allclose(path[i], cusp, atol=1e-12)
+    assert np.all(dirs[:i] == 1) and np.all(dirs[i:] == -1)
+
+
+# --- helpers ----------------------------------------------------------------------------------
+
+
+def _scenario(obstacles: tuple[Shape, ...], size: float = 12.0) -> Scenario:
+    base = open_area_paper()
+    return Scenario(
+        name="test",
+        drivable=Polygon.rectangle(size, size, center=(size / 2, size / 2)),
+        static_obstacles=obstacles,
+        start=base.start,
+        goal=base.goal,
+        footprint=base.footprint,
+        dt=base.dt,
+    )
+
+
+def _dead_end_corridor(size: float = 12.0) -> Scenario:
+    """A 2.3 m wide, 6 m long corridor at mid-height, closed by the map's east edge."""
+    mid, east = size / 2, size - 3.0
+    return _scenario(
+        (
+            Polygon.rectangle(6.0, 1.0, center=(east, mid - 1.65)),
+            Polygon.rectangle(6.0, 1.0, center=(east, mid + 1.65)),
+        ),
+        size,
+    )
