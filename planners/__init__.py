@@ -7,6 +7,25 @@ action, state = policy.predict(obs, deterministic=True)
 
 from __future__ import annotations
 
+from planners.baselines import (
+    DiskPolicy,
+    NominalMPCPolicy,
+    PathFollowerConfig,
+    PathFollowerPolicy,
+    RandomPolicy,
+)
 from planners.raltper import RaltperConfig, RaltperPlanner, RaltperPolicy
+from planners.registry import POLICY_NAMES, make_policy
 
-__all__ = ["RaltperConfig", "RaltperPlanner", "RaltperPolicy"]
+__all__ = [
+    "POLICY_NAMES",
+    "DiskPolicy",
+    "NominalMPCPolicy",
+    "PathFollowerConfig",
+    "PathFollowerPolicy",
+    "RaltperConfig",
+    "RaltperPlanner",
+    "RaltperPolicy",
+    "RandomPolicy",
+    "make_policy",
+]

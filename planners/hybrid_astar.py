@@ -35,6 +35,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple, TypeAlias
@@ -239,9 +240,7 @@ class PathPiece(NamedTuple):
     length: float
 
 
-def _advance(
-    x: float, y: float, th: float, kappa: float, s: float
-) -> tuple[float, float, float]:
+def _advance(x: float, y: float, th: float, kappa: float, s: float) -> tuple[float, float, float]:
     """Pose after driving signed arc length ``s`` at curvature ``kappa`` from ``(x, y, th)``."""
     if abs(kappa * s) < 1e-9:
         c, sn = math.cos(th), math.sin(th)
@@ -338,9 +337,7 @@ def _m2pi(a: float) -> float:
     return v
 
 
-def _tau_omega(
-    u: float, v: float, xi: float, eta: float, phi: float
-) -> tuple[float, float]:
+def _tau_omega(u: float, v: float, xi: float, eta: float, phi: float) -> tuple[float, float]:
     delta = _m2pi(u - v)
     a = math.sin(u) - math.sin(delta)
     b = math.cos(u) - math.cos(delta) - 1.0
@@ -541,9 +538,7 @@ def reeds_shepp_paths(
     return _sorted_checked(_rs_words(x, y, phi), start, goal, turn_radius, limit)
 
 
-def reeds_shepp_path(
-    start: PoseLike, goal: PoseLike, turn_radius: float
-) -> tuple[PathPiece, ...]:
+def reeds_shepp_path(start: PoseLike, goal: PoseLike, turn_radius: float) -> tuple[PathPiece, ...]:
     """The shortest Reeds–Shepp path (a tuple of :class:`PathPiece`)."""
     paths = reeds_shepp_paths(start, goal, turn_radius, limit=1)
     if not paths:  # pragma: no cover - the 48 words always contain a solution
@@ -607,15 +602,11 @@ def dubins_paths(
         raise ValueError(f"turn_radius must be > 0, got {turn_radius}")
     x, y, phi = _local(start, goal, turn_radius)
     words = _dubins_left_words(x, y, phi)
-    words += [
-        tuple((-k, length) for k, length in w) for w in _dubins_left_words(x, -y, -phi)
-    ]
+    words += [tuple((-k, length) for k, length in w) for w in _dubins_left_words(x, -y, -phi)]
     return _sorted_checked(words, start, goal, turn_radius, limit)
 
 
-def dubins_path(
-    start: PoseLike, goal: PoseLike, turn_radius: float
-) -> tuple[PathPiece, ...]:
+def dubins_path(start: PoseLike, goal: PoseLike, turn_radius: float) -> tuple[PathPiece, ...]:
     """The shortest Dubins path (a tuple of :class:`PathPiece`)."""
     paths = dubins_paths(start, goal, turn_radius, limit=1)
     if not paths:  # pragma: no cover - LSL/RSR always exist
@@ -657,7 +648,10 @@ def _half_planes(poly: Polygon) -> list[_HalfPlane]:
     a = np.asarray(poly.A, dtype=float)
     b = np.asarray(poly.b, dtype=float)
     norms = np.linalg.norm(a, axis=1)
-    return [(float(ax / n), float(ay / n), float(bb / n)) for (ax, ay), bb, n in zip(a, b, norms, strict=True)]
+    return [
+        (float(ax / n), float(ay / n), float(bb / n))
+        for (ax, ay), bb, n in zip(a, b, norms, strict=True)
+    ]
 
 
 def _convex_point_dist(
@@ -683,11 +677,27 @@ def _convex_point_dist(
     return 0.0 if inside else math.sqrt(best)
 
 
+def _bounding_circle(shape: Shape) -> tuple[float, float, float]:
+    """``(cx, cy, r)``: a disk (m) that contains ``shape``."""
+    if isinstance(shape, Polygon):
+        v = np.asarray(shape.vertices, dtype=float)
+        c = v.mean(axis=0)
+        return float(c[0]), float(c[1]), float(np.max(np.hypot(*(v - c).T)))
+    if isinstance(shape, Disk):
+        c = np.asarray(shape.center, dtype=float)
+        return float(c[0]), float(c[1]), float(shape.radius)
+    if isinstance(shape, Ellipse):
+        c, _, a, _ = _ellipse_frame(shape)
+        return float(c[0]), float(c[1]), a
+    return 0.0, 0.0, math.inf  # pragma: no cover - unknown shapes are never skipped
+
+
 class _Obstacle:
     """One obstacle prepared for exact pure-Python tests against the placed footprint."""
 
     def __init__(self, shape: Shape) -> None:
         self.shape = shape
+        self.bx, self.by, self.br = _bounding_circle(shape)
 
     def collides(
         self, corners: list[_Pt], planes: list[_HalfPlane], delta: float
@@ -820,8 +830,16 @@ def _prepare(shape: Shape) -> _Obstacle:
     return _GenericObstacle(shape)
 
 
-def _distance_field(shape: Shape, pts: np.ndarray) -> np.ndarray:
-    """Exact distance (m) from each point of ``pts`` (N, 2) to ``shape`` (0 inside)."""
+def _distance_field(shape: Shape, pts: np.ndarray, exact_within: float = math.inf) -> np.ndarray:
+    """Distance (m) from each point of ``pts`` (N, 2) to ``shape`` (0 inside): exact where it
+    is at most ``exact_within``, a lower bound (also > ``exact_within``) elsewhere."""
+    if math.isfinite(exact_within):
+        cx, cy, r = _bounding_circle(shape)
+        lower = np.maximum(np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - r, 0.0)
+        near = lower <= exact_within
+        if not np.all(near):
+            lower[near] = _distance_field(shape, pts[near])
+            return lower
     if isinstance(shape, Polygon):
         v = np.asarray(shape.vertices, dtype=float)
         a = np.asarray(shape.A, dtype=float)
@@ -844,16 +862,20 @@ def _distance_field(shape: Shape, pts: np.ndarray) -> np.ndarray:
         q = (pts - c) @ rot  # local coordinates, semi-axis sa along the first
         y0, y1 = np.abs(q[:, 0]), np.abs(q[:, 1])
         outside = (y0 / sa) ** 2 + (y1 / sb) ** 2 > 1.0
-        # closest point x_i = e_i² y_i / (t + e_i²), t > 0 the root of a decreasing function
-        lo = np.zeros(len(pts))
-        hi = np.sqrt((sa * y0) ** 2 + (sb * y1) ** 2) + 1e-12
-        for _ in range(64):
-            mid = 0.5 * (lo + hi)
-            f = (sa * y0 / (mid + sa * sa)) ** 2 + (sb * y1 / (mid + sb * sb)) ** 2 - 1.0
-            pos = f > 0.0
-            lo = np.where(pos, mid, lo)
-            hi = np.where(pos, hi, mid)
-        t = 0.5 * (lo + hi)
+        # closest point x_i = e_i² y_i / (t + e_i²) with t >= 0 the root of the convex,
+        # decreasing F(t) = Σ (e_i y_i / (t + e_i²))² − 1; Newton from a point left of the
+        # root (where one term alone is >= 1) climbs to it monotonically
+        sa2, sb2 = sa * sa, sb * sb
+        ay, by = sa * y0, sb * y1
+        t = np.where(outside, np.maximum(np.maximum(ay - sa2, by - sb2), 0.0), 0.0)
+        for _ in range(20):
+            ra, rb = ay / (t + sa2), by / (t + sb2)
+            f = ra * ra + rb * rb - 1.0
+            df = -2.0 * (ra * ra / (t + sa2) + rb * rb / (t + sb2))
+            step = np.where(outside & (df < 0.0), f / np.where(df < 0.0, df, -1.0), 0.0)
+            t = t - step
+            if float(np.max(np.abs(step))) <= 1e-12 * (1.0 + float(np.max(t))):
+                break
         x0 = sa * sa * y0 / (t + sa * sa)
         x1 = sb * sb * y1 / (t + sb * sb)
         return np.where(outside, np.hypot(y0 - x0, y1 - x1), 0.0)
@@ -869,7 +891,9 @@ class FootprintChecker:
     is within half a cell diagonal of the truth) settles most poses: free for sure when the
     reference point's clearance exceeds the footprint's circumradius plus the margin, colliding
     for sure when it is below the inradius plus the margin; only poses in between get the exact
-    pure-Python geometry.
+    pure-Python geometry, against the nearest obstacle alone when the second nearest is surely
+    out of reach. Grid distances are exact up to ``circumradius + margin + exact_range`` (m)
+    and cheap lower bounds beyond, which every test above tolerates.
     """
 
     def __init__(
@@ -880,6 +904,7 @@ class FootprintChecker:
         *,
         margin: float = 0.0,
         resolution: float = 0.1,
+        exact_range: float = 3.0,
     ) -> None:
         if margin < 0.0:
             raise ValueError(f"margin must be >= 0, got {margin}")
@@ -915,12 +940,25 @@ class FootprintChecker:
         gy = self.y0 + resolution * np.arange(self.ny)
         xx, yy = np.meshgrid(gx, gy)  # row = iy, column = ix
         pts = np.column_stack([xx.ravel(), yy.ravel()])
-        fields = [_distance_field(s, pts) for s in self.obstacles]
-        #: per-obstacle clearance at the cell centres, flat lists indexed iy * nx + ix
-        self._clear_i: list[list[float]] = [f.tolist() for f in fields]
-        combined = np.min(np.vstack(fields), axis=0) if fields else np.full(len(pts), np.inf)
-        self.clearance_grid = combined.reshape(self.ny, self.nx)
-        self._clear: list[float] = combined.tolist()
+        exact = self.circumradius + self.margin + exact_range
+        n_cells = len(pts)
+        first = np.full(n_cells, math.inf)
+        second = np.full(n_cells, math.inf)
+        nearest = np.zeros(n_cells, dtype=np.int32)
+        for i, shape in enumerate(self.obstacles):
+            d = _distance_field(shape, pts, exact)
+            closer = d < first
+            second = np.where(closer, first, np.minimum(second, d))
+            nearest = np.where(closer, i, nearest)
+            first = np.where(closer, d, first)
+        #: clearance (m) of each cell centre to the nearest obstacle, (ny, nx); exact up to
+        #: ``circumradius + margin + exact_range``, a lower bound beyond
+        self.clearance_grid = first.reshape(self.ny, self.nx)
+        # flat arrays indexed iy * nx + ix: the nearest clearance, the second nearest and
+        # which obstacle is nearest
+        self._clear = array("d", first.tobytes())
+        self._second = array("d", second.tobytes())
+        self._nearest = array("i", nearest.astype(np.int32).tobytes())
 
     # -- cheap parts ---------------------------------------------------------------------
 
@@ -1003,20 +1041,16 @@ class FootprintChecker:
         if corners is None:
             c, s = math.cos(th), math.sin(th)
             corners = [(x + c * vx - s * vy, y + s * vx + c * vy) for vx, vy in self._body]
-        planes: list[_HalfPlane] | None = None
-        lo = self.inradius + m - err
-        hi = rc + m + err
-        for ob, field_i in zip(self._obs, self._clear_i, strict=True):
-            ci = field_i[idx]
-            if ci > hi:
+        planes = []
+        for ax, ay, b in self._body_planes:
+            wx, wy = c * ax - s * ay, s * ax + c * ay
+            planes.append((wx, wy, b + wx * x + wy * y))
+        if self._second[idx] - err > rc + m:  # only the nearest obstacle can be within reach
+            return not self._obs[self._nearest[idx]].collides(corners, planes, m)
+        reach = rc + m
+        for ob in self._obs:
+            if math.hypot(x - ob.bx, y - ob.by) - ob.br > reach:
                 continue
-            if ci <= lo:
-                return False
-            if planes is None:
-                planes = []
-                for ax, ay, b in self._body_planes:
-                    wx, wy = c * ax - s * ay, s * ax + c * ay
-                    planes.append((wx, wy, b + wx * x + wy * y))
             if ob.collides(corners, planes, m):
                 return False
         return True
@@ -1140,6 +1174,8 @@ class HybridAStar:
         self._primitives = self._make_primitives()
         self._build_heuristic_graph()
         self._tables: dict[int, _HeuristicTable] = {}
+        #: how many goals' holonomic tables are kept (least recently used dropped first)
+        self.max_cached_goals = 8
         #: wall-clock time (s) of building the map tables at construction
         self.build_time_s = time.perf_counter() - t0
 
@@ -1161,7 +1197,9 @@ class HybridAStar:
         prims = []
         for d in (1.0, -1.0) if cfg.allow_reverse else (1.0,):
             for kappa in kappas:
-                checks = tuple(_advance(0.0, 0.0, 0.0, kappa, d * (k + 0.5) * ds) for k in range(n_sub))
+                checks = tuple(
+                    _advance(0.0, 0.0, 0.0, kappa, d * (k + 0.5) * ds) for k in range(n_sub)
+                )
                 mid = _advance(0.0, 0.0, 0.0, kappa, d * 0.5 * cfg.step)
                 rc = self.checker.circumradius
                 extra = 0.5 * ds * (1.0 + abs(kappa) * rc) if cfg.swept_check else 0.0
@@ -1187,24 +1225,27 @@ class HybridAStar:
         chk = self.checker
         h = cfg.heuristic_resolution
         dv = np.asarray(chk.drivable.vertices, dtype=float)
-        self._hx0 = float(dv[:, 0].min())
-        self._hy0 = float(dv[:, 1].min())
-        self._hnx = math.ceil((float(dv[:, 0].max()) - self._hx0) / h) + 1
-        self._hny = math.ceil((float(dv[:, 1].max()) - self._hy0) / h) + 1
+        # a reference point inside the footprint stays in the drivable area; one outside it
+        # can be up to the circumradius beyond
+        pad = 0.0 if chk.inradius >= 0.0 else chk.circumradius + h
+        self._hx0 = float(dv[:, 0].min()) - pad
+        self._hy0 = float(dv[:, 1].min()) - pad
+        self._hnx = math.ceil((float(dv[:, 0].max()) + pad - self._hx0) / h) + 1
+        self._hny = math.ceil((float(dv[:, 1].max()) + pad - self._hy0) / h) + 1
         self._hinv = 1.0 / h
         self._herr = h * math.sqrt(0.5)
         gx = self._hx0 + h * np.arange(self._hnx)
         gy = self._hy0 + h * np.arange(self._hny)
         xx, yy = np.meshgrid(gx, gy)
         pts = np.column_stack([xx.ravel(), yy.ravel()])
-        if chk.obstacles:
-            clear = np.min(np.vstack([_distance_field(s, pts) for s in chk.obstacles]), axis=0)
-        else:
-            clear = np.full(len(pts), np.inf)
+        r_in = max(chk.inradius, 0.0)
+        need = r_in + cfg.collision_margin + 1.0  # only "clearance >= r_in + margin - herr"
+        clear = np.full(len(pts), np.inf)
+        for shape in chk.obstacles:
+            clear = np.minimum(clear, _distance_field(shape, pts, need))
         # a valid pose has its reference point's clearance > inradius + margin and, the
         # reference point being inside the footprint, at least the inradius inside the
         # drivable area; a cell centre is within herr of any point of its cell
-        r_in = max(chk.inradius, 0.0)
         free = clear >= r_in + cfg.collision_margin - self._herr
         if chk.inradius >= 0.0:
             a = np.array([[ax, ay] for ax, ay, _ in chk._drv])
@@ -1232,9 +1273,12 @@ class HybridAStar:
         ).tocsr()
 
     def _hcell(self, x: float, y: float) -> int:
-        ix = int((x - self._hx0) * self._hinv + 0.5)
-        iy = int((y - self._hy0) * self._hinv + 0.5)
-        if ix < 0 or iy < 0 or ix >= self._hnx or iy >= self._hny:
+        fx = (x - self._hx0) * self._hinv + 0.5
+        fy = (y - self._hy0) * self._hinv + 0.5
+        if fx < 0.0 or fy < 0.0:
+            return -1
+        ix, iy = int(fx), int(fy)
+        if ix >= self._hnx or iy >= self._hny:
             return -1
         return iy * self._hnx + ix
 
@@ -1243,13 +1287,16 @@ class HybridAStar:
         cell = self._hcell(gx, gy)
         if cell < 0 or not self._hfree[cell]:
             return None
-        cached = self._tables.get(cell)
+        cached = self._tables.pop(cell, None)
         if cached is not None:
+            self._tables[cell] = cached  # most recently used last
             return _HeuristicTable(cached.dist, 0.0)
         t0 = time.perf_counter()
         dist = dijkstra(self._hgraph, directed=True, indices=cell)
         table = _HeuristicTable(np.asarray(dist, dtype=float).tolist(), time.perf_counter() - t0)
         self._tables[cell] = table
+        while len(self._tables) > self.max_cached_goals:
+            del self._tables[next(iter(self._tables))]  # least recently used
         return table
 
     # -- planning --------------------------------------------------------------------------
@@ -1358,10 +1405,10 @@ class HybridAStar:
                 expansions == 1
                 or expansions % cfg.analytic_expansion_every == 0
                 or math.hypot(x - gx, y - gy) < cfg.analytic_near_distance
-            ) and (
-                incumbent is None or node.g + math.hypot(x - gx, y - gy) < incumbent[0]
-            ):
-                for cand in shots((x, y, th), goal_pose, cfg.min_turn_radius, cfg.analytic_candidates):
+            ) and (incumbent is None or node.g + math.hypot(x - gx, y - gy) < incumbent[0]):
+                for cand in shots(
+                    (x, y, th), goal_pose, cfg.min_turn_radius, cfg.analytic_candidates
+                ):
                     cost = node.g + self._pieces_cost(cand, ndir, node.kappa)
                     if incumbent is not None and cost >= incumbent[0]:
                         continue

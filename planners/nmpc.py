@@ -62,6 +62,7 @@ class NMPCConfig:
     tol: float = 1e-4  #: IPOPT tol
     acceptable_tol: float = 1e-3  #: IPOPT acceptable_tol
     acceptable_iter: int = 3  #: IPOPT acceptable_iter
+    constr_viol_tol: float = 1e-4  #: IPOPT constr_viol_tol and acceptable_constr_viol_tol
     max_iter: int = 200  #: IPOPT max_iter
     max_cpu_time: float | None = None  #: CPU cap per solve (s); None = 80 % of dt
     warm_start_multipliers: bool = True  #: pass shifted multipliers (lam_g, lam_x) to IPOPT
@@ -336,6 +337,8 @@ class NMPCProblem:
             "ipopt.tol": cfg.tol,
             "ipopt.acceptable_tol": cfg.acceptable_tol,
             "ipopt.acceptable_iter": cfg.acceptable_iter,
+            "ipopt.constr_viol_tol": cfg.constr_viol_tol,
+            "ipopt.acceptable_constr_viol_tol": cfg.constr_viol_tol,
             "ipopt.max_iter": cfg.max_iter,
             "ipopt.max_cpu_time": cpu,
             "ipopt.linear_solver": "mumps",

@@ -29,7 +29,10 @@ __all__ = ["RaltperConfig", "RaltperPlanner", "RaltperPolicy"]
 class RaltperConfig:
     """Settings of the RALTPER planner (units in the comments)."""
 
-    horizon: int = 20  #: N, prediction/control steps
+    #: N, prediction/control steps. 30 (3 s at dt = 0.1 s) by default: with 20, an ego
+    #: approaching at 2 m/s starts its lateral manoeuvre too late to overtake the lane's
+    #: pedestrian in 4 of 10 seeds (it follows behind instead; see the issue note)
+    horizon: int = 30
     alpha: float | None = None  #: acceptable collision probability; None = the env's config
     risk_bound: RiskBound = "ellipse"  #: "ellipse" (paper) or "halfspace" (extension)
     risk_allocation: RiskAllocation = "per_step"  #: "per_step" (paper) or "horizon"

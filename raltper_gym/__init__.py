@@ -13,6 +13,8 @@ __version__ = "0.1.0"
 ENV_IDS: dict[str, tuple[str, int]] = {
     "RaltperOpenArea-v0": ("raltper_gym.envs.open_area:OpenAreaEnv", 300),
     "RaltperLane-v0": ("raltper_gym.envs.lane:LaneEnv", 300),
+    "RaltperHighway-v0": ("raltper_gym.envs.highway:HighwayEnv", 300),
+    "RaltperParking-v0": ("raltper_gym.envs.parking:ParkingEnv", 400),
 }
 
 for _env_id, (_entry, _steps) in ENV_IDS.items():

@@ -65,19 +65,18 @@ class VehicleModel(ABC):
         """One RK4 step of length ``dt`` (s) on numpy arrays; returns a new state."""
         xs = [float(v) for v in x]
         us = [float(v) for v in u]
-
-        def f(s: list[float]) -> list[float]:
-            return [float(v) for v in self.rhs(s, us, _FLOAT_OPS)]
-
-        k1 = f(xs)
-        k2 = f([a + 0.5 * dt * b for a, b in zip(xs, k1, strict=True)])
-        k3 = f([a + 0.5 * dt * b for a, b in zip(xs, k2, strict=True)])
-        k4 = f([a + dt * b for a, b in zip(xs, k3, strict=True)])
+        rhs, ops, h = self.rhs, _FLOAT_OPS, 0.5 * dt
+        k1 = rhs(xs, us, ops)
+        k2 = rhs([a + h * b for a, b in zip(xs, k1)], us, ops)  # noqa: B905 (equal lengths)
+        k3 = rhs([a + h * b for a, b in zip(xs, k2)], us, ops)  # noqa: B905
+        k4 = rhs([a + dt * b for a, b in zip(xs, k3)], us, ops)  # noqa: B905
+        w = dt / 6.0
         return np.array(
             [
-                a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                for a, b1, b2, b3, b4 in zip(xs, k1, k2, k3, k4, strict=True)
-            ]
+                a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                for a, b1, b2, b3, b4 in zip(xs, k1, k2, k3, k4)  # noqa: B905
+            ],
+            dtype=float,
         )
 
     def step_casadi(self, x: Any, u: Any, dt: float | Any) -> Any:

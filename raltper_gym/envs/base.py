@@ -28,7 +28,7 @@ def check_action(action: Any, space: spaces.Box) -> np.ndarray:
     Raises ``ValueError`` naming the expected shape, or the offending non-finite values.
     """
     try:
-        a = np.asarray(action, dtype=float)
+        a = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError) as err:
         raise ValueError(
             f"action must be numeric with shape {space.shape}, got {action!r}"
@@ -158,8 +158,19 @@ class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._static: list[tuple[Shape, np.ndarray, float]] = []
         for shape in sc.static_obstacles:
             self._static.append((shape, *_bounding_circle(shape)))
-        self._area_A = np.asarray(sc.drivable.A, dtype=float)
-        self._area_b = np.asarray(sc.drivable.b, dtype=float)
+        self._fp_list = [(float(a), float(b)) for a, b in self._fp_vertices]
+        self._area_list = [
+            (float(a[0]), float(a[1]), float(b))
+            for a, b in zip(sc.drivable.A, sc.drivable.b, strict=True)
+        ]
+        self._ped_radii = [p.radius for p in sc.pedestrians]
+        self._goal_xy = (float(sc.goal[0]), float(sc.goal[1]))
+        self._goal_obs = np.asarray(sc.goal, dtype=np.float32)
+        self._goal_tol = float(self.config["goal_tolerance"])
+        self._reward_w = {k: float(v) for k, v in self.config["reward"].items()}
+        self._max_steps = int(self.config["max_steps"])
+        self._u_lo = [float(v) for v in self.model.control_lower]
+        self._u_hi = [float(v) for v in self.model.control_upper]
 
     # ---------------------------------------------------------------- episode
     def reset(
@@ -181,7 +192,7 @@ class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._overlay = {}
         self._trail = [self._state.copy()]
         self._prev_goal_dist = self._goal_distance()
-        info = self._evaluate(np.zeros(2))[0]
+        info = self._evaluate()
         if self.render_mode == "human":
             self.render()
         return self._observation(), info
@@ -192,26 +203,28 @@ class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self._world is None:
             raise RuntimeError("call env.reset() before env.step()")
         a = check_action(action, self._action_box)
-        u = np.clip(a, self.model.control_lower, self.model.control_upper)
-        s = self.model.step(self._state, u, self.dt)
+        lo, hi = self._u_lo, self._u_hi
+        u = [min(max(float(a[0]), lo[0]), hi[0]), min(max(float(a[1]), lo[1]), hi[1])]
+        s = self.model.step(self._state, np.asarray(u), self.dt)
         s[2] = wrap_angle(float(s[2]))
         self._state = s
         self._k += 1
-        self._trail.append(s.copy())
-        info, terms = self._evaluate(u)
-        w = self.config["reward"]
+        self._trail.append(s)
+        info = self._evaluate()
+        w = self._reward_w
         goal_dist = info["distance_to_goal"]
-        reward = w["progress"] * (self._prev_goal_dist - goal_dist)
-        reward -= w["time"] + w["control"] * float(u @ u)
+        terms = {
+            "progress": w["progress"] * (self._prev_goal_dist - goal_dist),
+            "time": -w["time"],
+            "control": -w["control"] * (u[0] * u[0] + u[1] * u[1]),
+            "collision": -w["collision"] if info["collision"] else 0.0,
+            "offroad": -w["offroad"] if info["offroad"] else 0.0,
+            "goal": w["goal"] if info["is_success"] else 0.0,
+        }
         self._prev_goal_dist = goal_dist
-        if info["collision"]:
-            reward -= w["collision"]
-        if info["offroad"]:
-            reward -= w["offroad"]
-        if info["is_success"]:
-            reward += w["goal"]
+        reward = sum(terms.values())
         terminated = bool(info["is_success"] or info["collision"] or info["offroad"])
-        truncated = not terminated and self._k >= int(self.config["max_steps"])
+        truncated = not terminated and self._k >= self._max_steps
         info["reward_terms"] = terms
         if self.render_mode == "human":
             self.render()
@@ -232,57 +245,63 @@ class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             return np.zeros((0, 2))
         return self._world.true(self._k).copy()
 
-    def _evaluate(self, u: np.ndarray) -> tuple[dict[str, Any], dict[str, float]]:
+    def _offroad(self, x: float, y: float, c: float, s: float) -> bool:
+        for vx, vy in self._fp_list:
+            px, py = x + c * vx - s * vy, y + s * vx + c * vy
+            for ax, ay, b in self._area_list:
+                if ax * px + ay * py > b + 1e-6:
+                    return True
+        return False
+
+    def _evaluate(self) -> dict[str, Any]:
         x, y, th = float(self._state[0]), float(self._state[1]), float(self._state[2])
-        c, s = math.cos(th), math.sin(th)
-        v = self._fp_vertices
-        corners = np.column_stack((x + c * v[:, 0] - s * v[:, 1], y + s * v[:, 0] + c * v[:, 1]))
-        offroad = bool(np.any(corners @ self._area_A.T > self._area_b + 1e-6))
-        ego = self.ego_polygon()
-        clearance = math.inf
+        offroad = self._offroad(x, y, math.cos(th), math.sin(th))
+        ego = self._footprint.transformed((x, y, th))
+        # exact distances, nearest-first by a bounding-circle lower bound; stop once no other
+        # obstacle can be closer than the best found so far
         bounds: list[tuple[float, Shape]] = []
         for shape, oc, orad in self._static:
-            lb = math.hypot(oc[0] - x, oc[1] - y) - self._fp_radius - orad
-            bounds.append((lb, shape))
-        if self._world is not None and self._world.n:
-            for p, model in zip(self._world.true(self._k), self.scenario.pedestrians, strict=True):
-                lb = math.hypot(p[0] - x, p[1] - y) - self._fp_radius - model.radius
-                bounds.append((lb, Disk(p, model.radius)))
+            bounds.append((math.hypot(oc[0] - x, oc[1] - y) - self._fp_radius - orad, shape))
+        true = self.pedestrian_positions()
+        for p, r in zip(true, self._ped_radii, strict=True):
+            lb = math.hypot(p[0] - x, p[1] - y) - self._fp_radius - r
+            bounds.append((lb, Disk(p, r)))
         bounds.sort(key=lambda t: t[0])
+        clearance = math.inf
         for lb, shape in bounds:
             if lb >= clearance:
                 break
             clearance = min(clearance, distance(ego, shape))
         collision = clearance <= 0.0
-        goal_dist = self._goal_distance()
-        success = goal_dist <= float(self.config["goal_tolerance"]) and not collision
-        info: dict[str, Any] = {
+        goal_dist = math.hypot(x - self._goal_xy[0], y - self._goal_xy[1])
+        success = goal_dist <= self._goal_tol and not collision
+        return {
             "is_success": bool(success),
             "collision": bool(collision),
             "offroad": offroad,
             "cost": 1.0 if (collision or offroad) else 0.0,
             "clearance": float(clearance),
             "distance_to_goal": goal_dist,
-            "true_obstacles": self.pedestrian_positions(),
+            "true_obstacles": true,
             "time": self._k * self.dt,
         }
-        terms = {"control_sq": float(u @ u)}
-        return info, terms
 
     def _observation(self) -> dict[str, np.ndarray]:
         k = self.max_obstacles
         obstacles = np.zeros((k, 2), dtype=np.float32)
         mask = np.zeros(k, dtype=np.int8)
         if self._world is not None and self._world.n:
-            meas = np.clip(self._world.measured(self._k), self._obs_low, self._obs_high)
+            meas = self._world.measured(self._k)
             n = min(k, meas.shape[0])
             obstacles[:n] = meas[:n]
             mask[:n] = 1
-        g = self.scenario.goal
-        ego = np.array([self._state[0], self._state[1], self._state[2]], dtype=np.float32)
+            lo, hi = self._obs_low, self._obs_high
+            if obstacles.min() < lo.min() or obstacles.max() > hi.max():
+                obstacles[:n] = np.clip(meas[:n], lo, hi)
+        s = self._state
         return {
-            "ego": ego,
-            "goal": np.asarray(g, dtype=np.float32),
+            "ego": np.array((s[0], s[1], s[2]), dtype=np.float32),
+            "goal": self._goal_obs.copy(),
             "obstacles": obstacles,
             "obstacles_mask": mask,
         }

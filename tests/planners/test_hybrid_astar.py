@@ -153,6 +153,16 @@ def test_reverse_into_a_pocket() -> None:
     assert np.any(result.directions == -1)
 
 
+def test_reference_point_outside_the_footprint(scenario: Scenario) -> None:
+    """The reference point need not lie inside the body (here 0.5 m behind it)."""
+    body = Polygon.rectangle(3.0, 2.0, center=(2.0, 0.0))
+    planner = HybridAStar(body, scenario.static_obstacles, scenario.drivable)
+    assert planner.checker.inradius == -math.inf
+    start, goal = np.array([1.0, 2.0, math.pi / 4]), np.array([8.5, 8.5, math.pi / 4])
+    result = planner.plan(start, goal)
+    assert_path_valid(result, body, scenario, start, goal, HybridAStarConfig())
+
+
 def test_planner_is_reusable_and_caches_the_goal_table(scenario: Scenario) -> None:
     planner = HybridAStar.from_scenario(scenario)
     first = planner.plan(scenario.start, scenario.goal)
@@ -261,7 +271,9 @@ def test_checker_agrees_with_geometry(scenario: Scenario, margin: float, body: s
     footprint = {
         "ego": scenario.footprint,
         "disk": disk_footprint(),
-        "skewed": Polygon.from_vertices(np.array([[-1.0, -0.5], [2.0, -0.8], [2.2, 0.6], [-0.8, 0.9]])),
+        "skewed": Polygon.from_vertices(
+            np.array([[-1.0, -0.5], [2.0, -0.8], [2.2, 0.6], [-0.8, 0.9]])
+        ),
     }[body]
     obstacles = (*scenario.static_obstacles, Disk(np.array([9.0, 3.0]), 0.8))
     checker = FootprintChecker(footprint, obstacles, scenario.drivable, margin=margin)
@@ -277,9 +289,7 @@ def test_checker_agrees_with_geometry(scenario: Scenario, margin: float, body: s
 
 # --- analytic paths ---------------------------------------------------------------------------
 
-poses = st.tuples(
-    st.floats(-10.0, 10.0), st.floats(-10.0, 10.0), st.floats(-math.pi, math.pi)
-)
+poses = st.tuples(st.floats(-10.0, 10.0), st.floats(-10.0, 10.0), st.floats(-math.pi, math.pi))
 
 
 def _angle_err(a: float, b: float) -> float:

@@ -1,0 +1,213 @@
+"""Baselines behind the same ``predict`` as :class:`~planners.raltper.RaltperPolicy`.
+
+* :class:`DiskPolicy` — the paper's RAFTER comparison: the same risk-aware NMPC with the ego
+  covered by its minimal enclosing disk (radius ``sqrt(L² + W²) / 2``).
+* :class:`NominalMPCPolicy` — the same NMPC without risk awareness: mean obstacle positions
+  only, ``d_min = r``.
+* :class:`PathFollowerPolicy` — the Hybrid A* path tracked by pure pursuit, no replanning
+  around dynamic obstacles.
+* :class:`RandomPolicy` — uniform random actions (seeded).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from planners.hybrid_astar import HybridAStar, HybridAStarConfig
+from planners.raltper import RaltperConfig, RaltperPolicy
+from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
+from raltper_gym.scenarios import Scenario
+
+__all__ = [
+    "DiskPolicy",
+    "NominalMPCPolicy",
+    "PathFollowerConfig",
+    "PathFollowerPolicy",
+    "RandomPolicy",
+]
+
+
+class DiskPolicy(RaltperPolicy):
+    """RALTPER with the ego covered by its minimal enclosing disk (paper's RAFTER baseline)."""
+
+    @classmethod
+    def default_config(cls) -> RaltperConfig:
+        return RaltperConfig(footprint="disk")
+
+    @classmethod
+    def from_env(cls, env: Any, config: RaltperConfig | None = None) -> RaltperPolicy:
+        cfg = replace(config, footprint="disk") if config is not None else None
+        return super().from_env(env, cfg)
+
+
+class NominalMPCPolicy(RaltperPolicy):
+    """The same NMPC without risk awareness: obstacle means only, ``d_min = r``."""
+
+    @classmethod
+    def default_config(cls) -> RaltperConfig:
+        return RaltperConfig(risk_aware=False)
+
+    @classmethod
+    def from_env(cls, env: Any, config: RaltperConfig | None = None) -> RaltperPolicy:
+        cfg = replace(config, risk_aware=False) if config is not None else None
+        return super().from_env(env, cfg)
+
+
+def _env_parts(env: Any) -> tuple[int, Any, Any, Any]:
+    """(n_envs, model, scenario getter, action space) of a Gymnasium env or a VecEnv."""
+    if hasattr(env, "num_envs") and hasattr(env, "env_method"):
+        return (
+            int(env.num_envs),
+            env.get_attr("model", indices=[0])[0],
+            lambda i: env.get_attr("scenario", indices=[i])[0],
+            env.action_space,
+        )
+    base = getattr(env, "unwrapped", env)
+    if not hasattr(base, "scenario"):
+        raise TypeError(f"need a raltper_gym environment, got {type(base).__name__}")
+    return 1, base.model, lambda i: base.scenario, env.action_space
+
+
+@dataclass
+class PathFollowerConfig:
+    """Pure pursuit along the Hybrid A* path."""
+
+    lookahead: float = 1.5  #: look-ahead distance (m)
+    speed: float = 1.5  #: cruise speed (m/s)
+    slow_radius: float = 2.0  #: slow down linearly within this distance of the goal (m)
+    astar: HybridAStarConfig = field(default_factory=HybridAStarConfig)
+
+
+class PathFollowerPolicy:
+    """Hybrid A* once per episode, then pure pursuit; blind to dynamic obstacles."""
+
+    def __init__(
+        self,
+        get_scenario: Any,
+        model: VehicleModel,
+        n_envs: int = 1,
+        config: PathFollowerConfig | None = None,
+    ) -> None:
+        self.config = config or PathFollowerConfig()
+        self._get_scenario = get_scenario
+        self.model = model
+        self.n_envs = n_envs
+        self._paths: list[np.ndarray | None] = [None] * n_envs
+        self._index = [0] * n_envs
+        self.last_info: list[dict[str, Any]] = [{} for _ in range(n_envs)]
+
+    @classmethod
+    def from_env(cls, env: Any, config: PathFollowerConfig | None = None) -> PathFollowerPolicy:
+        """A path follower for ``env`` (Gymnasium env or VecEnv)."""
+        n, model, get_scenario, _ = _env_parts(env)
+        return cls(get_scenario, model, n, config)
+
+    def reset(self) -> None:
+        """Forget the paths; the next ``predict`` searches again."""
+        self._paths = [None] * self.n_envs
+        self._index = [0] * self.n_envs
+
+    def _plan(self, i: int, pose: np.ndarray) -> np.ndarray:
+        sc: Scenario = self._get_scenario(i)
+        res = HybridAStar.from_scenario(sc, self.config.astar).plan(
+            [float(v) for v in pose[:3]], [float(v) for v in sc.goal]
+        )
+        self.last_info[i] = {"status": res.message, "success": bool(res.success)}
+        if res.success:
+            return np.column_stack((res.path, res.directions))
+        return np.array([[*pose[:3], 1.0], [*sc.goal[:3], 1.0]])
+
+    def _pursuit(self, i: int, x: np.ndarray) -> np.ndarray:
+        path = self._paths[i]
+        assert path is not None
+        cfg = self.config
+        d = np.hypot(path[:, 0] - x[0], path[:, 1] - x[1])
+        j0 = self._index[i]
+        window = slice(j0, min(len(path), j0 + 200))
+        j = j0 + int(np.argmin(d[window]))
+        self._index[i] = j
+        ahead = np.nonzero(d[j:] >= cfg.lookahead)[0]
+        target = path[j + int(ahead[0])] if len(ahead) else path[-1]
+        direction = float(path[j, 3])
+        heading = float(x[2]) + (0.0 if direction > 0 else math.pi)
+        dx, dy = target[0] - x[0], target[1] - x[1]
+        alpha = math.atan2(dy, dx) - heading
+        alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
+        dist = max(math.hypot(dx, dy), 1e-6)
+        curvature = 2.0 * math.sin(alpha) / dist
+        goal_dist = math.hypot(path[-1, 0] - x[0], path[-1, 1] - x[1])
+        speed = cfg.speed * min(1.0, max(0.2, goal_dist / cfg.slow_radius))
+        lo, hi = self.model.control_lower, self.model.control_upper
+        if isinstance(self.model, DifferentialDrive):
+            v = speed
+            omega = v * curvature
+            if abs(omega) > hi[1]:  # too tight at this speed: slow down along the arc
+                v = hi[1] / abs(curvature)
+                omega = math.copysign(hi[1], omega)
+            return np.clip(np.array([direction * v, direction * omega]), lo, hi)
+        if isinstance(self.model, KinematicBicycle):
+            v = float(x[3])
+            a = (direction * speed - v) / 1.0
+            delta = math.atan(self.model.wheelbase * curvature)
+            return np.clip(np.array([a, direction * delta]), lo, hi)
+        raise TypeError(f"unsupported vehicle model {type(self.model).__name__}")
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Pure-pursuit actions for a (batched or single) Dict observation."""
+        ego = np.asarray(observation["ego"], dtype=float)
+        batched = ego.ndim == 2
+        poses = ego if batched else ego[None]
+        if not np.all(np.isfinite(poses)):
+            raise ValueError("observation 'ego' must be finite")
+        out = []
+        for i, pose in enumerate(poses):
+            if self._paths[i] is None or (episode_start is not None and episode_start[i]):
+                self._paths[i] = self._plan(i, pose)
+                self._index[i] = 0
+            out.append(self._pursuit(i, pose).astype(np.float32))
+        return (np.stack(out) if batched else out[0]), state
+
+
+class RandomPolicy:
+    """Uniform random actions from the env's action space (seeded)."""
+
+    def __init__(self, action_space: Any, n_envs: int = 1, seed: int | None = 0) -> None:
+        self.action_space = action_space
+        self.n_envs = n_envs
+        self.seed = seed
+        self.action_space.seed(seed)
+        self.last_info: list[dict[str, Any]] = [{} for _ in range(n_envs)]
+
+    @classmethod
+    def from_env(cls, env: Any, seed: int | None = 0) -> RandomPolicy:
+        """A random policy over ``env``'s action space."""
+        n = int(getattr(env, "num_envs", 1))
+        return cls(env.action_space, n, seed)
+
+    def reset(self) -> None:
+        """Re-seed the action sampler."""
+        self.action_space.seed(self.seed)
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """A random action (a batch of them for a batched observation)."""
+        batched = np.asarray(observation["ego"]).ndim == 2
+        if batched:
+            n = np.asarray(observation["ego"]).shape[0]
+            return np.stack([self.action_space.sample() for _ in range(n)]), state
+        return self.action_space.sample(), state
