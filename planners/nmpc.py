@@ -504,8 +504,10 @@ class NMPCProblem:
                 if world is None:
                     world = Polygon.from_halfspaces(poly.A, poly.b + poly.A @ poly.centers[k])
                 lam, mu = polygon_dual_guess(self._guess_body, pose, world)
+                # the world polygon may order its faces differently: match by normal
+                order = np.argmax(world.A @ np.asarray(poly.A, dtype=float).T, axis=1)
                 lam_full = np.zeros(self._mo)
-                lam_full[: lam.size] = lam
+                np.add.at(lam_full, order, lam)
                 w[self._w_index[f"p{j}_lam{k}"]] = lam_full
                 w[self._w_index[f"p{j}_mu{k}"]] = mu
         return w

@@ -1239,15 +1239,18 @@ class MultiObstacleTracker:
         gate: association gate (m), > 0, for nearest-neighbour association.
         max_missed: consecutive misses at which a track is deleted, >= 1.
         by_index: associate by row index when ``ids`` is None.
+        factory_takes_id: call ``factory(measurement, track_id)`` instead, so that a new
+            track can take the prior of its own obstacle (e.g. a slot's noise model).
     """
 
     def __init__(
         self,
-        factory: Callable[[FloatArray], Tracker],
+        factory: Callable[..., Tracker],
         *,
         gate: float = 2.0,
         max_missed: int = 5,
         by_index: bool = False,
+        factory_takes_id: bool = False,
     ) -> None:
         if not callable(factory):
             raise ValueError("factory must be callable: measurement (2,) -> Tracker")
@@ -1259,6 +1262,7 @@ class MultiObstacleTracker:
             raise ValueError(f"max_missed must be an int >= 1, got {max_missed!r}")
         self._max_missed = int(max_missed)
         self._by_index = bool(by_index)
+        self._factory_takes_id = bool(factory_takes_id)
         self._tracks: dict[int, Track] = {}
         self._next_id = 0
 
@@ -1319,7 +1323,9 @@ class MultiObstacleTracker:
         for given, row in births:
             tid = self._next_id if given is None else given
             self._next_id = max(self._next_id, tid + 1)
-            self._tracks[tid] = Track(tid, self._factory(z[row].copy()))
+            first = z[row].copy()
+            tracker = self._factory(first, tid) if self._factory_takes_id else self._factory(first)
+            self._tracks[tid] = Track(tid, tracker)
 
     def predict(self, n: int, dt: float | None = None) -> list[tuple[int, ObstaclePrediction]]:
         """``(track id, prediction of steps 1..n)`` for every live track, sorted by id."""

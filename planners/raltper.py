@@ -112,11 +112,17 @@ class RaltperPlanner:
         *,
         n_dynamic: int = 1,
         alpha: float = 0.1,
+        dynamic_shape: Literal["disk", "box"] = "disk",
+        measurement_noise_std: float | None = None,
     ) -> None:
         self.model = model
         self.config = cfg = config or RaltperConfig()
         self.alpha = check_alpha(cfg.alpha if cfg.alpha is not None else alpha)
         self.n_dynamic = int(n_dynamic)
+        #: "disk": walkers (Gaussian ellipses, d_min = r + margin); "box": cars, rectangles of
+        #: the observed size and heading with a Gaussian centre (MATH.md 3)
+        self.dynamic_shape = dynamic_shape
+        self._measurement_std = measurement_noise_std
         self.N = int(cfg.horizon)
         self.scenario = scenario
         self.stats = {"fallbacks": 0, "stalls": 0, "replans": 0, "solves": 0, "failures": 0}
@@ -143,13 +149,16 @@ class RaltperPlanner:
             self._reference_mode = "path" if sc.static_obstacles else "previous"
         self._static_polygons = [s for s in sc.static_obstacles if isinstance(s, Polygon)]
         self._static_ellipses = [s for s in sc.static_obstacles if not isinstance(s, Polygon)]
-        n_faces = max([p.A.shape[0] for p in self._static_polygons], default=3)
+        n_faces = max([p.A.shape[0] for p in self._static_polygons], default=4)
+        boxes = self.dynamic_shape == "box"
+        self._n_dyn_ellipses = 0 if boxes else self.n_dynamic
+        self._n_dyn_polygons = self.n_dynamic if boxes else 0
         nmpc_cfg = replace(
             cfg.nmpc,
             horizon=self.N,
             dt=self.dt,
-            n_ellipse_slots=len(self._static_ellipses) + self.n_dynamic,
-            n_polygon_slots=len(self._static_polygons),
+            n_ellipse_slots=len(self._static_ellipses) + self._n_dyn_ellipses,
+            n_polygon_slots=len(self._static_polygons) + self._n_dyn_polygons,
             polygon_faces=max(cfg.nmpc.polygon_faces, n_faces),
             drivable_faces=max(cfg.nmpc.drivable_faces, sc.drivable.A.shape[0]),
         )
@@ -158,10 +167,9 @@ class RaltperPlanner:
             PolygonSlot.static(p, self.N, cfg.static_margin) for p in self._static_polygons
         ]
         self._static_ellipse_slots = [self._static_ellipse_slot(s) for s in self._static_ellipses]
-        self._astar = HybridAStar.from_scenario(
-            replace(sc, footprint=self._plan_footprint), cfg.astar
-        )
-        self.tracks = MultiObstacleTracker(self._make_tracker, by_index=True)
+        self._astar_instance: HybridAStar | None = None
+        self.tracks = MultiObstacleTracker(self._make_tracker, by_index=True, factory_takes_id=True)
+        self._birth_options: dict[int, dict[str, Any]] = {}
         self._prev: PlanResult | None = None
         self._prev_fallback_plan: tuple[np.ndarray, np.ndarray] | None = None
         self._u_prev = np.zeros(self.model.nu)
@@ -195,18 +203,35 @@ class RaltperPlanner:
                 opts.setdefault("lateral_reference", p.lateral_reference)
                 opts.setdefault("initial_velocity", (p.speed, 0.0))
             return p.radius, p.process_noise_std, p.measurement_noise_std, opts
-        return self.config.obstacle_radius, 0.05, 0.1, opts
+        r = 0.1 if self._measurement_std is None else self._measurement_std
+        if self.dynamic_shape == "box":  # cars: speed changes dominate the motion noise
+            opts.setdefault("velocity_std", 0.2)
+            return 0.0, 0.1, max(r, 1e-3), opts
+        return self.config.obstacle_radius, 0.05, max(r, 1e-3), opts
 
-    def _make_tracker(self, measurement: np.ndarray, slot: int | None = None) -> Any:
-        _, q, r, opts = self._pedestrian_prior(self._birth_slot if slot is None else slot)
+    def _make_tracker(self, measurement: np.ndarray, slot: int) -> Any:
+        _, q, r, opts = self._pedestrian_prior(slot)
+        opts = {**opts, **self._birth_options.get(slot, {})}
         return make_tracker(self.config.tracker, measurement, self.dt, r, q, **opts)
+
+    @property
+    def _astar(self) -> HybridAStar:
+        """The Hybrid A* of this scenario, built on first use (its grids cost ~10 ms)."""
+        if self._astar_instance is None:
+            sc = replace(self.scenario, footprint=self._plan_footprint)
+            self._astar_instance = HybridAStar.from_scenario(sc, self.config.astar)
+        return self._astar_instance
 
     # ------------------------------------------------------------------ reference path
     def _search_path(self, pose: np.ndarray) -> np.ndarray:
-        res = self._astar.plan([float(v) for v in pose[:3]], [float(v) for v in self.scenario.goal])
         self.stats["replans"] += 1
-        if res.success and len(res.path) >= 2:
-            return np.asarray(res.path, dtype=float)
+        if self.scenario.static_obstacles:
+            res = self._astar.plan(
+                [float(v) for v in pose[:3]], [float(v) for v in self.scenario.goal]
+            )
+            if res.success and len(res.path) >= 2:
+                return np.asarray(res.path, dtype=float)
+        # an empty map (or no path): the straight line to the goal is the search's answer
         # no path: a straight line to the goal keeps the NMPC well posed; it will brake if blocked
         g = np.asarray(self.scenario.goal, dtype=float)
         n = max(2, int(np.hypot(*(g[:2] - pose[:2])) / 0.1))
@@ -220,7 +245,7 @@ class RaltperPlanner:
         path = self._path
         v_ref = self.config.reference_speed or 0.8 * float(self.model.control_upper[0])
         if isinstance(self.model, KinematicBicycle):
-            v_ref = self.config.reference_speed or 3.0
+            v_ref = self.config.reference_speed or max(float(x0[3]), 1.0)
         seg = np.hypot(*np.diff(path[:, :2], axis=0).T)
         s = np.concatenate([[0.0], np.cumsum(seg)])
         i0 = int(np.argmin(np.hypot(path[:, 0] - x0[0], path[:, 1] - x0[1])))
@@ -263,7 +288,14 @@ class RaltperPlanner:
 
         # 1. track and predict the dynamic obstacles
         slots, preds, radii = self._dynamic_slots(obs)
-        ell_slots: list[EllipseSlot | None] = [*self._static_ellipse_slots, *slots]
+        if self.dynamic_shape == "box":
+            ell_slots: list[EllipseSlot | None] = list(self._static_ellipse_slots)
+            poly_slots: list[PolygonSlot | None] = [*self._poly_slots, *slots]
+        else:
+            ell_slots = [*self._static_ellipse_slots, *slots]
+            poly_slots = list(self._poly_slots)
+        shapes: list[Polygon | None] = [*self._static_polygons]
+        shapes += [None] * (len(poly_slots) - len(shapes))
 
         # 2. reference and warm start
         if self._path is None or self._seed_from_path:
@@ -271,9 +303,7 @@ class RaltperPlanner:
         ref_states, ref_controls = self._path_reference(x0)
         if self._prev is None or self._seed_from_path:
             reference = ref_states
-            w0 = self.problem.initial_guess(
-                ref_states, ref_controls, ell_slots, self._poly_slots, self._static_polygons
-            )
+            w0 = self.problem.initial_guess(ref_states, ref_controls, ell_slots, poly_slots, shapes)
             lam_g0 = lam_x0 = None
             self._seed_from_path = False
         else:
@@ -289,8 +319,17 @@ class RaltperPlanner:
 
         # 3. solve
         p, lbg = self.problem.parameters(
-            x0, goal, reference, self._u_prev, self.scenario.drivable, ell_slots, self._poly_slots
+            x0, goal, reference, self._u_prev, self.scenario.drivable, ell_slots, poly_slots
         )
+        #: what this cycle's NLP was given (for diagnostics and the naive-rebuild benchmark)
+        self.last_inputs = {
+            "x0": x0,
+            "goal": goal,
+            "reference": reference,
+            "ellipses": ell_slots,
+            "polygons": poly_slots,
+            "w0": w0,
+        }
         res = self.problem.solve(p, lbg, w0, lam_g0, lam_x0)
         self.stats["solves"] += 1
         fallback = False
@@ -303,7 +342,7 @@ class RaltperPlanner:
             self.stats["failures"] += 1
             fallback = True
             self.stats["fallbacks"] += 1
-            u, plan, controls, how = self._fallback(x0, ell_slots)
+            u, plan, controls, how = self._fallback(x0, ell_slots, poly_slots)
             status = "fallback"
             self._seed_from_path = True  # re-seed the next solve from the path
             self._prev = None
@@ -342,21 +381,28 @@ class RaltperPlanner:
 
     def _dynamic_slots(
         self, obs: dict[str, np.ndarray]
-    ) -> tuple[list[EllipseSlot | None], dict[str, np.ndarray], np.ndarray]:
+    ) -> tuple[list[Any], dict[str, np.ndarray], np.ndarray]:
         cfg, N = self.config, self.N
         meas = np.asarray(obs.get("obstacles", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
         mask = np.asarray(obs.get("obstacles_mask", np.ones(len(meas))), dtype=bool).reshape(-1)
         if not np.all(np.isfinite(meas[mask])):
             raise ValueError("observation 'obstacles' must be finite where obstacles_mask is 1")
         meas, mask = meas[: self.n_dynamic], mask[: self.n_dynamic]
-        self._birth_slot = 0
-        for i in range(len(meas)):
-            if mask[i] and i not in self.tracks.tracks:
-                self._birth_slot = i
-                break
-        self._update_tracks(meas, mask)
+        boxes = self.dynamic_shape == "box"
+        if boxes:
+            heading = np.asarray(obs["obstacles_heading"], dtype=float).reshape(-1)
+            size = np.asarray(obs["obstacles_size"], dtype=float).reshape(-1, 2)
+            speed = np.asarray(obs.get("obstacles_speed", np.zeros(len(meas))), dtype=float)
+            for i in range(len(meas)):
+                if mask[i] and i not in self.tracks.tracks and self.config.tracker == "kf":
+                    v = float(speed.reshape(-1)[i])
+                    h = float(heading[i])
+                    self._birth_options[i] = {
+                        "initial_velocity": (v * math.cos(h), v * math.sin(h))
+                    }
+        self.tracks.update(meas, mask)
         kap = self._kappa()
-        slots: list[EllipseSlot | None] = [None] * self.n_dynamic
+        slots: list[Any] = [None] * self.n_dynamic
         means, covs, radii = [], [], []
         for tid, pred in self.tracks.predict(N, self.dt):
             if tid >= self.n_dynamic or not mask[tid]:
@@ -368,7 +414,13 @@ class RaltperPlanner:
             else:
                 d_min = r
                 cov = np.zeros_like(pred.covs)
-            slots[tid] = EllipseSlot(pred.means, cov, kap, d_min)
+            if boxes:
+                body = Polygon.rectangle(
+                    float(size[tid, 0]), float(size[tid, 1]), heading=float(heading[tid])
+                )
+                slots[tid] = PolygonSlot(body.A, body.b, pred.means, cov, kap, d_min)
+            else:
+                slots[tid] = EllipseSlot(pred.means, cov, kap, d_min)
             means.append(pred.means)
             covs.append(pred.covs)
             radii.append(d_min)
@@ -377,16 +429,6 @@ class RaltperPlanner:
             "covs": np.array(covs).reshape(-1, N, 2, 2),
         }
         return slots, preds, np.array(radii, dtype=float)
-
-    def _update_tracks(self, meas: np.ndarray, mask: np.ndarray) -> None:
-        # births take the prior of their own slot: feed one new slot at a time
-        for i in range(len(meas)):
-            if mask[i] and i not in self.tracks.tracks:
-                self._birth_slot = i
-                sub_mask = np.zeros_like(mask)
-                sub_mask[i] = True
-                self.tracks.update(meas, sub_mask)
-        self.tracks.update(meas, mask)
 
     def _risk_ellipses(self, preds: dict[str, np.ndarray], kap: float) -> list[Ellipse]:
         out = []
@@ -397,7 +439,12 @@ class RaltperPlanner:
         return out
 
     # ------------------------------------------------------------------ safety nets
-    def _plan_is_safe(self, states: np.ndarray, ell_slots: Sequence[EllipseSlot | None]) -> bool:
+    def _plan_is_safe(
+        self,
+        states: np.ndarray,
+        ell_slots: Sequence[EllipseSlot | None],
+        poly_slots: Sequence[PolygonSlot | None] = (),
+    ) -> bool:
         """Exact check of a state sequence (steps 1..) against the current constraints."""
         sc = self.scenario
         for k, x in enumerate(states):
@@ -423,17 +470,32 @@ class RaltperPlanner:
                 S = slot.kappa**2 * slot.covs[kk] + 1e-9 * np.eye(2)
                 if distance(ego, Ellipse(slot.means[kk], S)) < slot.d_min - 1e-3:
                     return False
+            for j, pslot in enumerate(poly_slots):
+                if pslot is None or j < len(self._static_polygons):
+                    continue
+                kk = min(k, len(pslot.centers) - 1)
+                # the car at its mean, each face pushed out by its κ-σ risk margin
+                c = pslot.centers[kk]
+                grow = pslot.kappa * np.sqrt(
+                    np.einsum("ij,jk,ik->i", pslot.A, pslot.covs[kk], pslot.A)
+                )
+                car = Polygon.from_halfspaces(pslot.A, pslot.b + pslot.A @ c + grow)
+                if distance(ego, car) < pslot.d_min - 1e-3:
+                    return False
         return True
 
     def _fallback(
-        self, x0: np.ndarray, ell_slots: Sequence[EllipseSlot | None]
+        self,
+        x0: np.ndarray,
+        ell_slots: Sequence[EllipseSlot | None],
+        poly_slots: Sequence[PolygonSlot | None] = (),
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
         """Shifted previous plan if it is still safe against the new predictions, else brake."""
         prev = self._prev
         if prev is not None and prev.controls.shape[0] > 1:
             states, controls = prev.states[1:], prev.controls[1:]
             if np.hypot(*(states[0, :2] - x0[:2])) < 0.05 and self._plan_is_safe(
-                states[1:], ell_slots
+                states[1:], ell_slots, poly_slots
             ):
                 return self.model.clip_control(controls[0]), states, controls, "shifted"
         u = self.model.stopping_control(x0, self.dt)
@@ -483,7 +545,11 @@ class RaltperPolicy:
         n_dynamic: int = 1,
         alpha: float = 0.1,
         overlay: Callable[[int, dict[str, Any]], None] | None = None,
+        dynamic_shape: Literal["disk", "box"] = "disk",
+        measurement_noise_std: float | None = None,
     ) -> None:
+        self._dynamic_shape: Literal["disk", "box"] = dynamic_shape
+        self._measurement_std = measurement_noise_std
         self.config = config or RaltperConfig()
         self._get_scenario = get_scenario
         self.model = model
@@ -537,6 +603,8 @@ class RaltperPolicy:
                 base.set_render_overlay(info["plan"], info["risk_ellipses"], "raltper")
 
         k = int(obs_space["obstacles"].shape[0]) if "obstacles" in obs_space.spaces else 0
+        shape: Literal["disk", "box"] = "box" if "obstacles_size" in obs_space.spaces else "disk"
+        noise = env_cfg.get("position_noise_std", env_cfg.get("measurement_noise_std"))
         return cls(
             get_scenario,
             model,
@@ -545,6 +613,8 @@ class RaltperPolicy:
             n_dynamic=k,
             alpha=float(env_cfg.get("alpha", 0.1)),
             overlay=overlay if render is not None else None,
+            dynamic_shape=shape,
+            measurement_noise_std=None if noise is None else float(noise),
         )
 
     @classmethod
@@ -567,6 +637,8 @@ class RaltperPolicy:
                 self.config,
                 n_dynamic=self.n_dynamic,
                 alpha=self.alpha,
+                dynamic_shape=self._dynamic_shape,
+                measurement_noise_std=self._measurement_std,
             )
             self._planners[i] = planner
         elif new_episode:

@@ -24,7 +24,9 @@ Accuracy
     support point in the direction of the inward edge normal (closed form).  Ellipse-ellipse
     uses GJK on the Minkowski difference to find a separating direction, then Newton on the
     (there strictly concave) 1-D dual ``g(theta) = u.(c2 - c1) - |u|_S1 - |u|_S2``; the result
-    is accurate to ~1e-12 m.
+    is accurate to ~1e-12 m.  Touching is decided in floating point: shapes that touch exactly
+    in real arithmetic (e.g. a shared vertex at an odd angle) may come out a few ulp (~1e-17 m)
+    apart; :func:`distance` and :func:`intersects` always agree with each other.
 
 Speed
     The hot paths (polygon-polygon and polygon-disk with a handful of vertices, and
@@ -61,18 +63,18 @@ __all__ = [
     "rotation",
 ]
 
-Pose: TypeAlias = "Sequence[float] | np.ndarray"
+Pose: TypeAlias = Sequence[float] | np.ndarray
 """A planar pose ``(x, y, theta)``: position in metres, heading in radians."""
 
-PointLike: TypeAlias = "Sequence[float] | np.ndarray"
+PointLike: TypeAlias = Sequence[float] | np.ndarray
 """A planar point ``(x, y)`` in metres."""
 
-_Verts: TypeAlias = "list[tuple[float, float]]"
+_Verts: TypeAlias = list[tuple[float, float]]
 # One entry per edge i (from vertex i to vertex i + 1): (a_x, a_y, b, length), where (a_x, a_y)
 # is the unit outward normal, b the offset (a . p <= b inside) and length the edge length in m.
-_Edges: TypeAlias = "list[tuple[float, float, float, float]]"
+_Edges: TypeAlias = list[tuple[float, float, float, float]]
 # (centre_x, centre_y, circumscribed radius, inscribed radius) about the reference centre, in m.
-_Bounds: TypeAlias = "tuple[float, float, float, float]"
+_Bounds: TypeAlias = tuple[float, float, float, float]
 
 _INF = math.inf
 _NAN = math.nan
@@ -85,6 +87,8 @@ _DEGENERATE_RTOL = 1e-12
 _CONSISTENCY_RTOL = 1e-9
 # Pairs of polygons with more than this many vertex-edge pairs use the numpy kernel.
 _NUMPY_PAIRS = 80
+# GJK (ellipse-ellipse) stops at this relative duality gap; Newton polishing does the rest.
+_GJK_REL_GAP = 1e-2
 
 
 # ---------------------------------------------------------------------------------------------
@@ -174,7 +178,9 @@ def _edges_from_ccw(verts: _Verts) -> _Edges:
         length = _hypot(dx, dy)
         ax = dy / length
         ay = -dx / length
-        edges.append((ax, ay, 0.5 * (ax * (x0 + x1) + ay * (y0 + y1)), length))
+        # the larger of the two endpoint offsets: both vertices satisfy A p <= b exactly as
+        # evaluated in floating point, so a polygon always contains its own corners
+        edges.append((ax, ay, max(ax * x0 + ay * y0, ax * x1 + ay * y1), length))
     return edges
 
 
@@ -308,7 +314,9 @@ class Polygon:
         vertices: ``(n, 2)`` corners in metres, counter-clockwise, strictly convex, ``n >= 3``.
         A: ``(n, 2)`` unit outward normals; row ``i`` belongs to edge ``i`` running from vertex
             ``i`` to vertex ``i + 1`` (cyclically).
-        b: ``(n,)`` offsets in metres, ``b[i] = A[i] . vertices[i]``.
+        b: ``(n,)`` offsets in metres, ``b[i] = A[i] . vertices[i] = A[i] . vertices[i + 1]``
+            (the larger of the two as evaluated in floating point, so that every vertex passes
+            ``A p <= b``).
 
     Build polygons with :meth:`from_vertices`, :meth:`from_halfspaces`, :meth:`rectangle` or
     :meth:`regular`; the plain constructor validates that the three arrays are consistent.
@@ -474,14 +482,14 @@ class Polygon:
         c = math.cos(th)
         s = math.sin(th)
         normals = [(c + 0.0, s + 0.0), (0.0 - s, c + 0.0), (0.0 - c, 0.0 - s), (s + 0.0, 0.0 - c)]
-        offsets = [half_l, half_w, half_l, half_w]
         lengths = [2.0 * half_w, 2.0 * half_l, 2.0 * half_w, 2.0 * half_l]
         local = [(half_l, -half_w), (half_l, half_w), (-half_l, half_w), (-half_l, -half_w)]
         verts = [(cx + c * x - s * y, cy + s * x + c * y) for x, y in local]
-        edges = [
-            (ax, ay, off + ax * cx + ay * cy, ln)
-            for (ax, ay), off, ln in zip(normals, offsets, lengths, strict=True)
-        ]
+        edges = []
+        for i, ((ax, ay), ln) in enumerate(zip(normals, lengths, strict=True)):
+            x0, y0 = verts[i]
+            x1, y1 = verts[(i + 1) % 4]
+            edges.append((ax, ay, max(ax * x0 + ay * y0, ax * x1 + ay * y1), ln))
         return _make_polygon(verts, edges)
 
     @classmethod
@@ -604,10 +612,15 @@ class Polygon:
         verts0, edges0 = self._data
         verts = [(c * vx - s * vy + x, s * vx + c * vy + y) for vx, vy in verts0]
         edges: _Edges = []
-        for ax0, ay0, b0, ln in edges0:
+        x1, y1 = verts[0]
+        for i in range(len(verts) - 1, -1, -1):  # edge i runs from verts[i] to verts[i + 1]
+            ax0, ay0, _, ln = edges0[i]
+            x0, y0 = verts[i]
             ax = c * ax0 - s * ay0
             ay = s * ax0 + c * ay0
-            edges.append((ax, ay, b0 + ax * x + ay * y, ln))
+            edges.append((ax, ay, max(ax * x0 + ay * y0, ax * x1 + ay * y1), ln))
+            x1, y1 = x0, y0
+        edges.reverse()
         poly = _make_polygon(verts, edges)
         # rigid motions preserve area, radii; move the centroid along
         area, gx, gy = self._area_centroid
@@ -687,8 +700,10 @@ def _ellipse_params(cx: float, cy: float, S: np.ndarray) -> tuple[float, ...]:
             f"number < 1e14), got [[{s11}, {s12}], [{s12}, {s22}]]"
         )
     a = _sqrt(lam1)
-    b = _sqrt(det / lam1)
-    phi = 0.5 * math.atan2(2.0 * s12, s11 - s22)
+    b = min(_sqrt(det / lam1), a)  # round-off must not break a >= b for circles
+    phi = 0.5 * math.atan2(2.0 * s12 + 0.0, s11 - s22)  # + 0.0 maps -0.0 to +0.0
+    if phi <= -0.5 * math.pi:
+        phi += math.pi
     return (
         cx, cy, s11, s12, s22, s22 / det, -s12 / det, s11 / det,
         a, b, math.cos(phi), math.sin(phi), det, phi,
@@ -795,14 +810,15 @@ class Ellipse:
         return self._p[8]
 
     def contains(self, point: PointLike, tol: float = 0.0) -> bool:
-        """True if ``point`` (m) is inside, or within ``tol`` metres of, the ellipse."""
+        """True if ``point`` (m) is inside, or within ``tol`` metres of, the ellipse
+        (i.e. ``point_distance(self, point) <= tol``)."""
         px, py = _xy(point)
         p = self._p
         dx = px - p[0]
         dy = py - p[1]
         if dx * (p[5] * dx + p[6] * dy) + dy * (p[6] * dx + p[7] * dy) <= 1.0:
             return True
-        return tol > 0.0 and _pt_ellipse(p, px, py)[0] <= tol
+        return _pt_ellipse(p, px, py)[0] <= tol  # consistent with point_distance
 
     def transformed(self, pose: Pose) -> Ellipse:
         """Rotate about the origin by ``theta`` (rad), then translate by ``(x, y)`` (m)."""
@@ -875,7 +891,7 @@ def _pt_ellipse(p: tuple[float, ...], px: float, py: float) -> tuple[float, floa
     bv = b * abs(v)
     a2 = a * a
     b2 = b * b
-    if (u * u) / a2 + (v * v) / b2 <= 1.0:
+    if dx * (p[5] * dx + p[6] * dy) + dy * (p[6] * dx + p[7] * dy) <= 1.0:  # same test as contains
         return 0.0, px, py
     t = max(0.0, au - a2, bv - b2)
     for _ in range(100):
@@ -903,7 +919,7 @@ def _pt_ellipse(p: tuple[float, ...], px: float, py: float) -> tuple[float, floa
 # the first and of the second shape realising it (a common point when they intersect).
 # ---------------------------------------------------------------------------------------------
 
-_Result: TypeAlias = "tuple[float, float, float, float, float]"
+_Result: TypeAlias = tuple[float, float, float, float, float]
 
 
 def _pp_sat(P: Polygon, Q: Polygon) -> bool:
@@ -1200,12 +1216,14 @@ def _support(p: tuple[float, ...], ux: float, uy: float) -> tuple[float, float]:
 def _gjk(
     p1: tuple[float, ...], p2: tuple[float, ...], stop_on_separation: bool
 ) -> tuple[bool, float, float, float, float, float, float]:
-    """GJK on ``M = E1 - E2`` for two ellipses.
+    """GJK on the Minkowski difference ``M = E1 - E2`` of two ellipses.
 
-    Returns ``(separated, vx, vy, x1, y1, x2, y2)`` where ``v = x - y`` is the point of the final
-    simplex closest to the origin, ``x`` in E1 and ``y`` in E2 (a common point when not
-    separated).  ``separated`` is certified by ``v . w > 0`` for the support point ``w`` of M in
-    direction ``-v``.
+    Returns ``(separated, ux, uy, x1, y1, x2, y2)``.  ``separated`` is certified by a direction
+    ``u`` (the best one seen, pointing from E1 towards E2) with ``g(u) > 0``, i.e. the support
+    point ``w`` of ``M`` in ``-v`` has ``v . w > 0``.  Otherwise ``(x1, y1)`` in E1 and
+    ``(x2, y2)`` in E2 are (up to ~1e-13 m) a common point, taken from the barycentric
+    combination of the final simplex.  Without ``stop_on_separation`` the iteration goes on
+    until the duality gap is below ``_GJK_REL_GAP`` of the distance; the caller then polishes.
     """
     c1x, c1y, c2x, c2y = p1[0], p1[1], p2[0], p2[1]
     scale = max(p1[8], p2[8], _hypot(c1x - c2x, c1y - c2y))
@@ -1215,7 +1233,9 @@ def _gjk(
     lam = [1.0]
     vx, vy = c1x - c2x, c1y - c2y
     separated = False
-    for _ in range(256):
+    best_lb = 0.0
+    ux = uy = 0.0
+    for _ in range(128):
         vv = vx * vx + vy * vy
         if vv <= tiny2:
             break
@@ -1225,11 +1245,14 @@ def _gjk(
         wy = y1 - y2
         vw = vx * wx + vy * wy
         if vw > 0.0:
+            norm = _sqrt(vv)
+            if vw / norm > best_lb:
+                best_lb = vw / norm
+                ux = -vx / norm
+                uy = -vy / norm
             separated = True
-            if stop_on_separation:
+            if stop_on_separation or vv - vw <= _GJK_REL_GAP * vv:
                 break
-        if vv - vw <= 1e-9 * vv:
-            break
         new = (wx, wy, x1, y1, x2, y2)
         if len(simplex) == 1:
             cand = [simplex[0], new]
@@ -1238,6 +1261,8 @@ def _gjk(
         simplex, lam, vx, vy, inside = _closest_simplex(cand)
         if inside:
             break
+    if separated:
+        return True, ux, uy, _NAN, _NAN, _NAN, _NAN
     # combine the witness points
     x = y = xx = yy = 0.0
     for (_, _, a1, b1, a2, b2), w in zip(simplex, lam, strict=True):
@@ -1245,7 +1270,7 @@ def _gjk(
         y += w * b1
         xx += w * a2
         yy += w * b2
-    return separated, vx, vy, x, y, xx, yy
+    return False, _NAN, _NAN, x, y, xx, yy
 
 
 def _closest_simplex(
@@ -1310,35 +1335,43 @@ def _ee(E1: Ellipse, E2: Ellipse, points: bool) -> _Result:
 
     For a unit direction ``u(theta)`` the dual ``g = u . (c2 - c1) - |u|_S1 - |u|_S2`` is a lower
     bound on the distance whose maximum equals it.  Where ``g > 0`` it is strictly concave
-    (``g'' = -g - det S1 / |u|_S1^3 - det S2 / |u|_S2^3``), so once GJK has found any direction
-    with ``g > 0`` a damped Newton iteration converges to the maximiser; the support points in
-    ``+u`` (of E1) and ``-u`` (of E2) are then the closest pair.
+    (``g'' = -g - det S1 / |u|_S1^3 - det S2 / |u|_S2^3``), so once GJK has found a direction
+    with ``g > 0``, safeguarded Newton on ``g' = 0`` (bracketing, backtracking to stay where
+    ``g > 0``) converges to the maximiser; the support points of E1 in ``+u`` and of E2 in
+    ``-u`` are then the closest pair.  ``theta`` is resolved to ~1e-15 rad, which matters for
+    long thin ellipses where ``|g''|`` is large.
     """
     p1 = E1._p
     p2 = E2._p
-    sep, vx, vy, x1, y1, x2, y2 = _gjk(p1, p2, False)
+    sep, ux, uy, x1, y1, x2, y2 = _gjk(p1, p2, False)
     if not sep:
         px = 0.5 * (x1 + x2)
         py = 0.5 * (y1 + y2)
         return 0.0, px, py, px, py
-    theta = math.atan2(-vy, -vx)
-    g, gp, gpp = _ee_dual(p1, p2, theta)
-    slack = 1e-15 * max(p1[8], p2[8], abs(g))  # round-off allowance in the ascent test, m
-    for _ in range(50):
-        # Newton step on g' = 0 (g'' < 0 wherever g > 0); a fixed ascent step otherwise
-        step = -gp / gpp if gpp < 0.0 else math.copysign(0.1, gp)
-        if abs(step) <= 1e-14:
-            break
-        for _ in range(40):
-            g_new, gp_new, gpp_new = _ee_dual(p1, p2, theta + step)
-            if g_new >= g - slack:
-                break
-            step *= 0.5
+    theta = math.atan2(uy, ux)
+    _, gp, gpp = _ee_dual(p1, p2, theta)
+    lo = -_INF  # g' > 0 at lo, g' < 0 at hi (g' decreases on the arc where g > 0)
+    hi = _INF
+    for _ in range(100):
+        if gp > 0.0:
+            lo = theta
+        elif gp < 0.0:
+            hi = theta
         else:
             break
-        theta += step
-        g, gp, gpp = g_new, gp_new, gpp_new
-        if abs(step) <= 1e-12:
+        cand = theta + (-gp / gpp if gpp < 0.0 else math.copysign(0.1, gp))
+        if not lo < cand < hi and lo > -_INF and hi < _INF:
+            cand = 0.5 * (lo + hi)
+        for _ in range(80):  # stay inside the arc where g > 0
+            g_new, gp_new, gpp_new = _ee_dual(p1, p2, cand)  # m, m/rad, m/rad^2
+            if g_new > 0.0:
+                break
+            cand = 0.5 * (theta + cand)
+        else:
+            break
+        done = abs(cand - theta) <= 1e-15 * (1.0 + abs(theta)) or hi - lo <= 1e-15
+        theta, gp, gpp = cand, gp_new, gpp_new
+        if done:
             break
     ux = math.cos(theta)
     uy = math.sin(theta)
