@@ -1294,6 +1294,33 @@ def _shipped(algo: str, env_id: str) -> str | None:
     return None
 
 
+def record_frame(
+    path: str | Path,
+    env_id: str,
+    policy_name: str = "raltper",
+    seed: int = 0,
+    step: int = 45,
+) -> Path:
+    """Save one rendered PNG frame (plan and risk ellipses drawn) after ``step`` steps."""
+    import matplotlib.image as mpimg
+
+    env = gym.make(env_id, render_mode="rgb_array")
+    policy = make_policy(policy_name, env, seed=seed)
+    obs, _ = env.reset(seed=seed)
+    policy.reset()
+    for _ in range(step):
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    frame = np.asarray(env.render())
+    env.close()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mpimg.imsave(path, frame)
+    return path
+
+
 def record_gif(
     path: str | Path,
     env_id: str = "RaltperLane-v0",
@@ -1358,12 +1385,18 @@ def run_demo(args: Any) -> int:
         results.append(
             evaluate(env_id, policies, episodes, 0, workers, None, out / env_id, console=console)
         )
+    frames = [
+        record_frame(out / env_id / "frame.png", env_id, step=step)
+        for env_id, step in (("RaltperLane-v0", 45), ("RaltperOpenArea-v0", 25))
+    ]
     gif = record_gif(out / "RaltperLane-v0" / "raltper_lane.gif")
     wall = time.perf_counter() - t0
     console.rule("demo summary")
     for res in results:
         print_table(res.summary, console=console, title=f"{res.env_id} ({res.wall_s:.0f} s)")
-    console.print(f"plots under {out}/<env>/, animation {gif}")
+    console.print(
+        f"plots under {out}/<env>/, frames {', '.join(map(str, frames))}, animation {gif}"
+    )
     console.print(f"demo finished in {wall:.0f} s")
     return 0
 

@@ -40,6 +40,7 @@ __all__ = [
 ]
 
 _SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+_PAD_OFFSET = 1.0  # m, how far outside a polygon its padding faces lie
 
 
 @dataclass
@@ -589,7 +590,12 @@ class NMPCProblem:
 
 
 def _pad_halfspaces(A: np.ndarray, b: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """Pad ``A o ≤ b`` to ``rows`` rows by repeating the last face (a redundant copy)."""
+    """Pad ``A o ≤ b`` to ``rows`` rows with redundant faces.
+
+    Each extra row repeats the last face moved ``_PAD_OFFSET`` outwards: it leaves the set
+    unchanged, and its dual multiplier is strictly worse than the face it copies, so the dual
+    optimum stays unique (an exact duplicate would leave a flat direction that slows IPOPT).
+    """
     A = np.asarray(A, dtype=float)
     b = np.asarray(b, dtype=float)
     if A.shape[0] > rows:
@@ -597,5 +603,5 @@ def _pad_halfspaces(A: np.ndarray, b: np.ndarray, rows: int) -> tuple[np.ndarray
     if A.shape[0] < rows:
         extra = rows - A.shape[0]
         A = np.vstack([A, np.repeat(A[-1:], extra, axis=0)])
-        b = np.concatenate([b, np.repeat(b[-1:], extra)])
+        b = np.concatenate([b, np.repeat(b[-1:] + _PAD_OFFSET, extra)])
     return A, b

@@ -144,6 +144,15 @@ class RaltperPlanner:
         else:
             self.footprint = fp
             self._plan_footprint = fp
+        #: why no plan can exist in this scenario (then every step brakes without solving)
+        self.infeasible: str | None = None
+        if isinstance(self.footprint, Disk):
+            room = sc.drivable.inradius(sc.drivable.centroid)
+            if self.footprint.radius + cfg.nmpc.drivable_margin > room:
+                self.infeasible = (
+                    f"the disk footprint (radius {self.footprint.radius:.2f} m) does not fit "
+                    f"the drivable area (inradius {room:.2f} m)"
+                )
         self._reference_mode = cfg.reference
         if cfg.reference == "auto":
             self._reference_mode = "path" if sc.static_obstacles else "previous"
@@ -288,6 +297,8 @@ class RaltperPlanner:
 
         # 1. track and predict the dynamic obstacles
         slots, preds, radii = self._dynamic_slots(obs)
+        if self.infeasible is not None:
+            return self._infeasible_step(x0, preds, radii)
         if self.dynamic_shape == "box":
             ell_slots: list[EllipseSlot | None] = list(self._static_ellipse_slots)
             poly_slots: list[PolygonSlot | None] = [*self._poly_slots, *slots]
@@ -367,6 +378,32 @@ class RaltperPlanner:
             "d_min": radii,
             "stalled": stalled,
             "risk_ellipses": self._risk_ellipses(preds, kap),
+        }
+        self._t += self.dt
+        self.last_info = info
+        return u, info
+
+    def _infeasible_step(
+        self, x0: np.ndarray, preds: dict[str, np.ndarray], radii: np.ndarray
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Brake without solving: the scenario admits no plan for this footprint."""
+        self.stats["fallbacks"] += 1
+        u = self.model.stopping_control(x0, self.dt)
+        info: dict[str, Any] = {
+            "status": "fallback",
+            "solver_status": "infeasible_footprint",
+            "success": False,
+            "fallback": True,
+            "iterations": 0,
+            "solve_ms": 0.0,
+            "plan": np.array([x0, self.model.step(x0, u, self.dt)]),
+            "controls": u[None],
+            "predictions": preds,
+            "kappa": self._kappa(),
+            "d_min": radii,
+            "stalled": False,
+            "risk_ellipses": [],
+            "message": self.infeasible,
         }
         self._t += self.dt
         self.last_info = info

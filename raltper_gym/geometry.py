@@ -612,15 +612,15 @@ class Polygon:
         verts0, edges0 = self._data
         verts = [(c * vx - s * vy + x, s * vx + c * vy + y) for vx, vy in verts0]
         edges: _Edges = []
-        x1, y1 = verts[0]
-        for i in range(len(verts) - 1, -1, -1):  # edge i runs from verts[i] to verts[i + 1]
-            ax0, ay0, _, ln = edges0[i]
-            x0, y0 = verts[i]
+        # edge i runs from verts[i] to verts[i + 1]
+        for (ax0, ay0, _, ln), (x0, y0), (x1, y1) in zip(
+            edges0, verts, verts[1:] + verts[:1], strict=True
+        ):
             ax = c * ax0 - s * ay0
             ay = s * ax0 + c * ay0
-            edges.append((ax, ay, max(ax * x0 + ay * y0, ax * x1 + ay * y1), ln))
-            x1, y1 = x0, y0
-        edges.reverse()
+            b0 = ax * x0 + ay * y0
+            b1 = ax * x1 + ay * y1
+            edges.append((ax, ay, b0 if b0 > b1 else b1, ln))
         poly = _make_polygon(verts, edges)
         # rigid motions preserve area, radii; move the centroid along
         area, gx, gy = self._area_centroid
@@ -1465,7 +1465,9 @@ def intersects(a: Shape, b: Shape) -> bool:
     if dc <= ia + ib:
         return True
     if isinstance(a, Polygon) and isinstance(b, Polygon):
-        return not _pp_sat(a, b)
+        if len(a._data[0]) * len(b._data[0]) <= _NUMPY_PAIRS:
+            return not _pp_sat(a, b)  # same floating-point tests as _pp_scan
+        return _pp(a, b, False)[0] == 0.0
     if isinstance(a, Ellipse) and isinstance(b, Ellipse):
         return not _gjk(a._p, b._p, True)[0]
     return _pair(a, b, False)[0] == 0.0

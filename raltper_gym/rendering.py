@@ -57,6 +57,7 @@ class Renderer:
         height = float(np.clip(width * span_y / span_x, 2.5, 8.0)) + 0.6
         self.fig = plt.figure(figsize=(width, height), dpi=dpi)
         self.ax = self.fig.add_subplot(1, 1, 1)
+        self._laid_out = False
         if human:
             plt.ion()
             self.fig.show()
@@ -105,7 +106,9 @@ class Renderer:
         ax.set_ylabel("y [m]")
         label = overlay.get("label")
         ax.set_title(f"{scenario.name}  {title}" + (f"  [{label}]" if label else ""))
-        self.fig.tight_layout()
+        if not self._laid_out:
+            self.fig.tight_layout()
+            self._laid_out = True
         canvas: Any = self.fig.canvas
         canvas.draw()
         frame = np.asarray(canvas.buffer_rgba())[..., :3].copy()

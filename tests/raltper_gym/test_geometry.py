@@ -9,20 +9,21 @@ Oracles
     * closed-form constructions (touching shapes, containment, shifts along the closest
       direction, rigid motions).
 
-Timing (``timeit``, best of 5, CPython 3.11, one core of the shared 2-core dev box,
+Timing (``timeit``, best of 5, CPython 3.11 / numpy 2.4, one core of a shared 2-core dev box;
 ego = 3 m x 2 m rectangle at a world pose, obstacles a few metres away):
 
-    footprint_at(ego, pose)                     ~2.3 us
+    footprint_at(ego, pose)                     ~2.9 us
     distance  poly4-poly4   separated           ~5.0 us   (overlapping, inscribed exit ~0.3 us)
     distance  poly4-disk                        ~1.3 us
     distance  disk-disk                         ~0.3 us
     distance  poly4-ellipse                     ~8 us
-    distance  disk-ellipse                      ~2.3 us
-    distance  ellipse-ellipse                   ~12 us    (long thin ellipses ~25-50 us)
-    distance  poly4-poly16 / poly32-poly32      ~15 us / ~30 us  (numpy kernel above 80 pairs)
-    intersects poly4-poly4                      ~0.3 us   (bounding-circle exit; SAT ~2 us)
+    distance  disk-ellipse                      ~2.4 us
+    distance  ellipse-ellipse                   ~11 us    (30 m x 0.2 m ellipses ~20 us)
+    distance  poly4-poly16 / poly32-poly32      ~18 us / ~30 us  (numpy kernel above 80 pairs)
+    intersects poly4-poly4                      ~0.3 us bounding-circle exit, ~1.2 us SAT
     closest_points poly4-poly4                  ~6 us
-    one env step: footprint + distance to a polygon, a disk and an ellipse   ~18 us
+    point_distance ellipse                      ~1.8 us
+    one env step: footprint + distance to a polygon, a disk and an ellipse   ~19 us
 """
 
 from __future__ import annotations

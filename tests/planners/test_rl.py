@@ -1,0 +1,69 @@
+"""Shipped SB3 agents load, act, and reproduce the metrics recorded beside them."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401
+
+pytest.importorskip("stable_baselines3")
+
+from planners import make_policy
+from planners.rl import evaluate_agent, pretrained_path
+
+SHIPPED = [(a, e) for a in ("ppo", "sac") for e in ("RaltperLane-v0", "RaltperOpenArea-v0")]
+
+
+def _shipped() -> list[tuple[str, str]]:
+    """The (algo, env) pairs whose model ships (SAC may be missing; see the issue note)."""
+    out = []
+    for algo, env_id in SHIPPED:
+        try:
+            pretrained_path(algo, env_id)
+        except FileNotFoundError:
+            continue
+        out.append((algo, env_id))
+    return out
+
+
+def test_at_least_the_ppo_models_ship() -> None:
+    assert ("ppo", "RaltperLane-v0") in _shipped()
+    assert ("ppo", "RaltperOpenArea-v0") in _shipped()
+
+
+@pytest.mark.parametrize(("algo", "env_id"), _shipped())
+def test_pretrained_loads_and_acts(algo: str, env_id: str) -> None:
+    env = gym.make(env_id)
+    policy = make_policy(algo, env)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs, deterministic=True)
+    assert env.action_space.contains(np.asarray(action, dtype=np.float32))
+    record = json.loads(pretrained_path(algo, env_id).with_suffix(".json").read_text())
+    assert record["algo"] == algo and record["env"] == env_id
+    assert record["command"][:2] == ["raltper", "train"]
+    assert {"seed", "timesteps", "versions"} <= record.keys()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("algo", "env_id"), _shipped())
+def test_recorded_metrics_reproduce(algo: str, env_id: str) -> None:
+    path = pretrained_path(algo, env_id)
+    recorded = json.loads(path.with_suffix(".json").read_text())["evaluation"]
+    again = evaluate_agent(algo, path, env_id, tuple(recorded["seeds"]))
+    assert again["success_rate"] == recorded["success_rate"]
+    assert again["collision_rate"] == recorded["collision_rate"]
+    for a, b in zip(again["episodes"], recorded["episodes"], strict=True):
+        assert a["success"] == b["success"] and a["collision"] == b["collision"]
+        assert a["steps"] == b["steps"]
+        assert a["path_length_m"] == pytest.approx(b["path_length_m"], abs=1e-6)
+
+
+def test_missing_model_names_the_fix(tmp_path: Path) -> None:
+    env = gym.make("RaltperLane-v0")
+    with pytest.raises(FileNotFoundError, match="not found"):
+        make_policy(f"ppo:{tmp_path / 'none.zip'}", env)
