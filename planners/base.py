@@ -11,7 +11,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Planner"]
+__all__ = ["Planner", "split_observation"]
 
 
 @runtime_checkable
@@ -36,3 +36,21 @@ class Planner(Protocol):
     def last_info(self) -> list[dict[str, Any]]:
         """Per-env diagnostics of the last ``predict``."""
         ...
+
+
+def split_observation(observation: dict[str, Any]) -> tuple[list[dict[str, np.ndarray]], bool]:
+    """One Dict observation per env, and whether the input was batched (a VecEnv's).
+
+    A batched observation has a leading env axis on every key (``obs["ego"]`` is 2-D).
+    Raises ``TypeError`` for anything but a raltper_gym Dict observation.
+    """
+    if not isinstance(observation, dict) or "ego" not in observation:
+        raise TypeError(
+            "expected the Dict observation of a raltper_gym env (keys 'ego', 'goal', "
+            "'obstacles', 'obstacles_mask'); do not flatten it"
+        )
+    batched = np.asarray(observation["ego"]).ndim == 2
+    if not batched:
+        return [{k: np.asarray(v) for k, v in observation.items()}], False
+    n = np.asarray(observation["ego"]).shape[0]
+    return [{k: np.asarray(v)[i] for k, v in observation.items()} for i in range(n)], True

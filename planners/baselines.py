@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.base import split_observation
 from planners.hybrid_astar import HybridAStar, HybridAStarConfig
 from planners.raltper import RaltperConfig, RaltperPolicy
 from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
@@ -206,8 +207,7 @@ class RandomPolicy:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         """A random action (a batch of them for a batched observation)."""
-        batched = np.asarray(observation["ego"]).ndim == 2
+        per_env, batched = split_observation(observation)
         if batched:
-            n = np.asarray(observation["ego"]).shape[0]
-            return np.stack([self.action_space.sample() for _ in range(n)]), state
+            return np.stack([self.action_space.sample() for _ in per_env]), state
         return self.action_space.sample(), state

@@ -18,6 +18,8 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
+from planners.base import split_observation
+
 __all__ = [
     "SB3Policy",
     "TrainResult",
@@ -239,20 +241,9 @@ class SB3Policy:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         """Flatten the Dict observation and ask the model."""
-        batched = np.asarray(observation["ego"]).ndim == 2
-        if batched:
-            n = np.asarray(observation["ego"]).shape[0]
-            flat: Any = np.stack(
-                [
-                    gym.spaces.flatten(  # type: ignore[misc]
-                        self.observation_space,
-                        {k: np.asarray(v)[i] for k, v in observation.items()},
-                    )
-                    for i in range(n)
-                ]
-            )
-        else:
-            flat = gym.spaces.flatten(self.observation_space, observation)
+        per_env, batched = split_observation(observation)
+        rows = [gym.spaces.flatten(self.observation_space, o) for o in per_env]
+        flat: Any = np.stack(rows) if batched else rows[0]  # type: ignore[arg-type]
         action, _ = self.model.predict(flat, deterministic=deterministic)
         return np.asarray(action, dtype=np.float32), state
 
