@@ -101,6 +101,7 @@ class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             }
         )
         self._state = np.asarray(self.scenario.start, dtype=float).copy()
+        self._warned = False
         self._world: PedestrianWorld | None = None
         self._k = 0
         self._renderer: Any = None
@@ -178,7 +179,8 @@ class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
         limit = None if self.spec is None else self.spec.max_episode_steps
-        if limit is not None and limit < int(self.config["max_steps"]):
+        if limit is not None and limit < int(self.config["max_steps"]) and not self._warned:
+            self._warned = True
             gym.logger.warn(
                 f"config['max_steps'] = {self.config['max_steps']} exceeds the TimeLimit of "
                 f"{limit} steps; pass max_episode_steps={self.config['max_steps']} to gym.make"

@@ -1,0 +1,169 @@
+"""The NMPC itself: built once, other vehicle models and footprints, warm-start shifting."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401
+from planners import RaltperPolicy
+from planners.collision import dual_distance
+from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PolygonSlot
+from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle
+from raltper_gym.geometry import Ellipse, Polygon, distance
+
+
+def _drive(
+    prob: NMPCProblem,
+    x: np.ndarray,
+    goal: np.ndarray,
+    area: Polygon,
+    steps: int,
+    ellipses=(),
+    polygons=(),
+) -> list:  # type: ignore[no-untyped-def]
+    N, results, prev = prob.N, [], None
+    for _ in range(steps):
+        if prev is None:
+            ref = np.tile(x, (N + 1, 1))
+            w0 = prob.initial_guess(ref, np.zeros((N, prob.nu)), ellipses, polygons)
+            p, lbg = prob.parameters(x, goal, ref, np.zeros(prob.nu), area, ellipses, polygons)
+            res = prob.solve(p, lbg, w0)
+        else:
+            ref = np.vstack([prev.states[1:], prev.states[-1:]])
+            p, lbg = prob.parameters(x, goal, ref, prev.controls[0], area, ellipses, polygons)
+            w0 = prob.shift(prev.w, "w")
+            w0[prob.w_slice("x0")] = x
+            res = prob.solve(p, lbg, w0, prob.shift(prev.lam_g, "g"), prob.shift(prev.lam_x, "w"))
+        assert res.success, res.status
+        results.append(res)
+        prev = res
+        x = prob.model.step(x, res.controls[0], prob.config.dt)
+    return results
+
+
+def test_bicycle_with_a_hexagon_footprint_avoids_a_gaussian_car() -> None:
+    model = KinematicBicycle(wheelbase=2.5, v_max=8.0)
+    hexagon = Polygon.regular(6, 1.3)
+    car = Polygon.rectangle(4.0, 1.8)
+    N = 15
+    cfg = NMPCConfig(horizon=N, n_ellipse_slots=0, n_polygon_slots=1, max_cpu_time=10.0)
+    prob = NMPCProblem(model, hexagon, cfg)
+    centers = np.column_stack((np.full(N, 12.0), np.full(N, 0.3)))
+    covs = np.tile(np.diag([0.09, 0.04]), (N, 1, 1))
+    slot = PolygonSlot(car.A, car.b, centers, covs, kappa=2.146, d_min=0.2)
+    area = Polygon.rectangle(60.0, 10.0, center=(25.0, 0.0))
+    x0 = np.array([0.0, 0.0, 0.0, 5.0])
+    results = _drive(prob, x0, np.array([30.0, 0.0]), area, 30, polygons=[slot])
+    for res in results[::3]:
+        for k in range(1, N + 1):
+            # distance to the car ⊕ its κ-risk ellipse, by the exact dual (strong duality)
+            world = Polygon.from_halfspaces(car.A, car.b + car.A @ centers[k - 1])
+            d = dual_distance(hexagon, res.states[k, :3], world, cov=covs[k - 1], kappa=2.146)
+            assert d >= 0.2 - 1e-3
+    assert results[-1].states[0, 0] > 14.0  # got past the car
+
+
+def test_disk_footprint_keeps_radius_plus_d_min() -> None:
+    from raltper_gym.geometry import Disk
+
+    N = 10
+    prob = NMPCProblem(
+        DifferentialDrive(),
+        Disk(np.zeros(2), 1.0),
+        NMPCConfig(horizon=N, n_ellipse_slots=1, max_cpu_time=10.0),
+    )
+    ped = EllipseSlot(np.tile([4.0, 0.4], (N, 1)), np.tile(np.eye(2) * 0.01, (N, 1, 1)), 2.0, 0.3)
+    area = Polygon.rectangle(20.0, 8.0, center=(5.0, 0.0))
+    results = _drive(prob, np.zeros(3), np.array([9.0, 0.0]), area, 25, ellipses=[ped])
+    region = Ellipse(np.array([4.0, 0.4]), 4.0 * np.eye(2) * 0.01)
+    for res in results:
+        for k in range(1, N + 1):
+            centre = res.states[k, :2]
+            assert distance(Disk(centre, 1.0), region) >= 0.3 - 1e-3
+
+
+def test_policy_steps_never_rebuild_the_nlp(monkeypatch: pytest.MonkeyPatch) -> None:
+    env = gym.make("RaltperLane-v0", config={"max_steps": 20})
+    policy = RaltperPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
+    policy.predict(obs)  # builds (or fetches) the problem
+    calls = []
+    real = ca.nlpsol
+    monkeypatch.setattr(ca, "nlpsol", lambda *a, **k: calls.append(a) or real(*a, **k))
+    for _ in range(10):
+        action, _ = policy.predict(obs)
+        obs, *_ = env.step(action)
+    obs, _ = env.reset(seed=1)  # a new episode reuses the same NLP too
+    policy.predict(obs, episode_start=np.array([True]))
+    assert calls == []
+    other = RaltperPolicy.from_env(gym.make("RaltperLane-v0"))
+    other.predict(env.reset(seed=2)[0])
+    assert other._planners[0].problem is policy._planners[0].problem  # type: ignore[union-attr]
+
+
+def test_shift_moves_every_stage_one_step() -> None:
+    N = 5
+    prob = NMPCProblem(
+        DifferentialDrive(), Polygon.rectangle(3.0, 2.0), NMPCConfig(horizon=N, n_ellipse_slots=1)
+    )
+    w = np.arange(prob.n_w, dtype=float)
+    s = prob.shift(w, "w")
+    for k in range(N):
+        np.testing.assert_array_equal(s[prob.w_slice(f"x{k}")], w[prob.w_slice(f"x{k + 1}")])
+    for k in range(N - 1):
+        np.testing.assert_array_equal(s[prob.w_slice(f"u{k}")], w[prob.w_slice(f"u{k + 1}")])
+        np.testing.assert_array_equal(
+            s[prob.w_slice(f"e0_lam{k}")], w[prob.w_slice(f"e0_lam{k + 1}")]
+        )
+    np.testing.assert_array_equal(s[prob.w_slice(f"u{N - 1}")], w[prob.w_slice(f"u{N - 1}")])
+
+
+def test_parameter_errors_name_the_fix() -> None:
+    N = 5
+    prob = NMPCProblem(
+        DifferentialDrive(), Polygon.rectangle(3.0, 2.0), NMPCConfig(horizon=N, n_ellipse_slots=1)
+    )
+    area = Polygon.rectangle(20.0, 8.0)
+    slot = EllipseSlot(np.zeros((N, 2)), np.tile(np.eye(2), (N, 1, 1)), 1.0, 0.3)
+    with pytest.raises(ValueError, match="n_ellipse_slots"):
+        prob.parameters(
+            np.zeros(3), np.ones(2), np.zeros((N + 1, 3)), np.zeros(2), area, [slot, slot]
+        )
+    with pytest.raises(ValueError, match="reference must have shape"):
+        prob.parameters(np.zeros(3), np.ones(2), np.zeros((N, 3)), np.zeros(2), area, [slot])
+    with pytest.raises(ValueError, match="horizon"):
+        NMPCConfig(horizon=0)
+    with pytest.raises(TypeError, match="footprint"):
+        NMPCProblem(DifferentialDrive(), "rectangle")  # type: ignore[arg-type]
+
+
+def test_progress_watchdog_reports_a_stall() -> None:
+    """A standing pedestrian in the middle of the lane blocks it: the watchdog notices."""
+    env = gym.make(
+        "RaltperLane-v0",
+        config={
+            "pedestrian_y": 0.0,
+            "pedestrian_x": 7.0,
+            "pedestrian_speed": 0.0,
+            "max_steps": 120,
+        },
+    )
+    policy = RaltperPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
+    stalled = False
+    for _ in range(120):
+        action, _ = policy.predict(obs)
+        stalled |= policy.last_info[0]["stalled"]
+        obs, _, term, trunc, info = env.step(action)
+        assert not info["collision"]
+        if term or trunc:
+            break
+    stats = policy.stats()[0]
+    assert stalled and stats["stalls"] >= 1
+    assert stats["replans"] >= 2  # re-seeded after the stall
+    assert math.hypot(*(obs["ego"][:2] - np.array([7.0, 0.0]))) > 1.5 + 0.3
