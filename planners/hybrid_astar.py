@@ -1409,6 +1409,8 @@ class HybridAStar:
                 for cand in shots(
                     (x, y, th), goal_pose, cfg.min_turn_radius, cfg.analytic_candidates
                 ):
+                    if elapsed() > budget:
+                        break
                     cost = node.g + self._pieces_cost(cand, ndir, node.kappa)
                     if incumbent is not None and cost >= incumbent[0]:
                         continue
@@ -1421,6 +1423,8 @@ class HybridAStar:
                     return finish()
             c, s = math.cos(th), math.sin(th)
             for prim in prims:
+                if elapsed() > budget:
+                    break
                 dx, dy, dth = prim.end
                 nx_ = x + c * dx - s * dy
                 ny_ = y + s * dx + c * dy

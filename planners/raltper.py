@@ -41,6 +41,13 @@ class RaltperConfig:
     margin: float = 0.05  #: added to a pedestrian's radius: d_min = r + margin (m)
     static_margin: float = 0.05  #: d_min to static obstacles (m)
     obstacle_radius: float = 0.3  #: radius of a dynamic obstacle the scenario does not describe (m)
+    #: position random walk per step (m) of a dynamic obstacle the scenario does not describe;
+    #: None = 0.1 m for cars ("box" obstacles), 0.05 m otherwise
+    obstacle_process_std: float | None = None
+    #: paper Algorithm 1 "get local target": the goal the NMPC is attracted to is moved back
+    #: along the goal's heading line to at most this far (m) ahead of the ego (a far goal, e.g.
+    #: 500 m down a highway, would otherwise dominate the squared goal cost); None = the goal
+    local_target_distance: float | None = None
     tracker: TrackerKind = "kf"  #: "kf" (CV), "ekf"/"ukf" (CTRV) or "imm"
     tracker_options: dict[str, Any] = field(default_factory=dict)  #: extra tracker keywords
     #: P_k after the first cycle: "previous" (paper Algorithm 1: the previous solution, shifted),
@@ -70,6 +77,10 @@ class RaltperConfig:
         for name in ("margin", "static_margin"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0 m")
+        for name in ("obstacle_process_std", "local_target_distance"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ValueError(f"{name} must be > 0 m or None, got {value!r}")
 
 
 # ------------------------------------------------------------------------------- problem cache
@@ -179,6 +190,8 @@ class RaltperPlanner:
         self._astar_instance: HybridAStar | None = None
         self.tracks = MultiObstacleTracker(self._make_tracker, by_index=True, factory_takes_id=True)
         self._birth_options: dict[int, dict[str, Any]] = {}
+        #: the obstacle id each slot's track belongs to (observation key "obstacles_id")
+        self._slot_ids: dict[int, int] = {}
         self._prev: PlanResult | None = None
         self._prev_fallback_plan: tuple[np.ndarray, np.ndarray] | None = None
         self._u_prev = np.zeros(self.model.nu)
@@ -213,10 +226,12 @@ class RaltperPlanner:
                 opts.setdefault("initial_velocity", (p.speed, 0.0))
             return p.radius, p.process_noise_std, p.measurement_noise_std, opts
         r = 0.1 if self._measurement_std is None else self._measurement_std
+        q = self.config.obstacle_process_std
         if self.dynamic_shape == "box":  # cars: speed changes dominate the motion noise
-            opts.setdefault("velocity_std", 0.2)
-            return 0.0, 0.1, max(r, 1e-3), opts
-        return self.config.obstacle_radius, 0.05, max(r, 1e-3), opts
+            if self.config.tracker == "kf":
+                opts.setdefault("velocity_std", 0.2)
+            return 0.0, 0.1 if q is None else q, max(r, 1e-3), opts
+        return self.config.obstacle_radius, 0.05 if q is None else q, max(r, 1e-3), opts
 
     def _make_tracker(self, measurement: np.ndarray, slot: int) -> Any:
         _, q, r, opts = self._pedestrian_prior(slot)
@@ -294,6 +309,7 @@ class RaltperPlanner:
         goal = np.asarray(obs.get("goal", self.scenario.goal), dtype=float)
         if not np.all(np.isfinite(goal)):
             raise ValueError("observation 'goal' must be finite")
+        target = self._local_target(x0, goal)
 
         # 1. track and predict the dynamic obstacles
         slots, preds, radii = self._dynamic_slots(obs)
@@ -330,12 +346,12 @@ class RaltperPlanner:
 
         # 3. solve
         p, lbg = self.problem.parameters(
-            x0, goal, reference, self._u_prev, self.scenario.drivable, ell_slots, poly_slots
+            x0, target, reference, self._u_prev, self.scenario.drivable, ell_slots, poly_slots
         )
         #: what this cycle's NLP was given (for diagnostics and the naive-rebuild benchmark)
         self.last_inputs = {
             "x0": x0,
-            "goal": goal,
+            "goal": target,
             "reference": reference,
             "ellipses": ell_slots,
             "polygons": poly_slots,
@@ -383,6 +399,30 @@ class RaltperPlanner:
         self.last_info = info
         return u, info
 
+    def _local_target(self, x0: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The goal moved back along its heading to at most ``local_target_distance`` ahead.
+
+        With the goal pose ``(x_g, y_g, θ_g)`` and ``s`` the ego's distance behind the goal
+        along ``(cos θ_g, sin θ_g)``, the target is ``goal − max(0, s − D) (cos θ_g, sin θ_g)``
+        (m): on a road whose goal heading is the road's direction, a point D ahead of the ego
+        on the goal lane. A goal without a heading is clamped along the straight line instead.
+        """
+        d_max = self.config.local_target_distance
+        if d_max is None:
+            return goal
+        g = np.asarray(goal, dtype=float)
+        if g.size >= 3:
+            e = np.array([math.cos(float(g[2])), math.sin(float(g[2]))])
+        else:
+            gap = g[:2] - x0[:2]
+            e = gap / max(float(np.hypot(*gap)), 1e-9)
+        behind = float(e @ (g[:2] - x0[:2]))
+        if behind <= d_max:
+            return g
+        out = g.copy()
+        out[:2] = g[:2] - (behind - d_max) * e
+        return out
+
     def _infeasible_step(
         self, x0: np.ndarray, preds: dict[str, np.ndarray], radii: np.ndarray
     ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -426,17 +466,31 @@ class RaltperPlanner:
             raise ValueError("observation 'obstacles' must be finite where obstacles_mask is 1")
         meas, mask = meas[: self.n_dynamic], mask[: self.n_dynamic]
         boxes = self.dynamic_shape == "box"
+        if "obstacles_id" in obs:
+            # a slot whose obstacle changed (sticky slots, highway) restarts its track: the new
+            # obstacle must not inherit the old one's position and velocity estimates
+            ids = np.asarray(obs["obstacles_id"]).reshape(-1)[: self.n_dynamic]
+            for i in range(len(meas)):
+                new_id = int(ids[i]) if mask[i] else -1
+                if self._slot_ids.get(i, new_id) != new_id:
+                    self.tracks._tracks.pop(i, None)
+                self._slot_ids[i] = new_id
         if boxes:
             heading = np.asarray(obs["obstacles_heading"], dtype=float).reshape(-1)
             size = np.asarray(obs["obstacles_size"], dtype=float).reshape(-1, 2)
             speed = np.asarray(obs.get("obstacles_speed", np.zeros(len(meas))), dtype=float)
+            live = self.tracks.tracks
             for i in range(len(meas)):
-                if mask[i] and i not in self.tracks.tracks and self.config.tracker == "kf":
-                    v = float(speed.reshape(-1)[i])
-                    h = float(heading[i])
+                if not mask[i] or i in live:
+                    continue
+                v = float(speed.reshape(-1)[i])
+                h = float(heading[i])
+                if self.config.tracker == "kf":
                     self._birth_options[i] = {
                         "initial_velocity": (v * math.cos(h), v * math.sin(h))
                     }
+                else:  # CTRV trackers: start at the observed heading and speed
+                    self._birth_options[i] = {"initial_heading": h, "initial_speed": v}
         self.tracks.update(meas, mask)
         kap = self._kappa()
         slots: list[Any] = [None] * self.n_dynamic
