@@ -48,6 +48,9 @@ class RaltperConfig:
     #: along the goal's heading line to at most this far (m) ahead of the ego (a far goal, e.g.
     #: 500 m down a highway, would otherwise dominate the squared goal cost); None = the goal
     local_target_distance: float | None = None
+    #: with ``local_target_distance``: keep the target that far ahead even past the goal (a
+    #: finish line, e.g. the highway's goal distance) instead of settling on the goal
+    local_target_past_goal: bool = False
     tracker: TrackerKind = "kf"  #: "kf" (CV), "ekf"/"ukf" (CTRV) or "imm"
     tracker_options: dict[str, Any] = field(default_factory=dict)  #: extra tracker keywords
     #: P_k after the first cycle: "previous" (paper Algorithm 1: the previous solution, shifted),
@@ -288,7 +291,12 @@ class RaltperPlanner:
             controls[:, 0] = ds / self.dt
             controls[:, 1] = np.diff(ths) / self.dt
         elif isinstance(self.model, KinematicBicycle):
-            v = np.concatenate([[float(x0[3])], ds / self.dt])
+            # reverse segments of a Hybrid A* path (travel against the heading) go backwards
+            step = np.diff(path[:, :2], axis=0)
+            fwd = step[:, 0] * np.cos(path[:-1, 2]) + step[:, 1] * np.sin(path[:-1, 2])
+            sign = np.where(fwd < 0.0, -1.0, 1.0) if len(fwd) else np.ones(1)
+            seg_of = np.clip(np.searchsorted(s, targets[1:], side="left") - 1, 0, len(sign) - 1)
+            v = np.concatenate([[float(x0[3])], sign[seg_of] * ds / self.dt])
             states[:, 3] = v
             controls[:, 0] = np.diff(v) / self.dt
         controls = np.clip(controls, self.model.control_lower, self.model.control_upper)
@@ -405,7 +413,8 @@ class RaltperPlanner:
         With the goal pose ``(x_g, y_g, θ_g)`` and ``s`` the ego's distance behind the goal
         along ``(cos θ_g, sin θ_g)``, the target is ``goal − max(0, s − D) (cos θ_g, sin θ_g)``
         (m): on a road whose goal heading is the road's direction, a point D ahead of the ego
-        on the goal lane. A goal without a heading is clamped along the straight line instead.
+        on the goal lane (with ``local_target_past_goal`` also when ``s < D``). A goal without
+        a heading is clamped along the straight line instead.
         """
         d_max = self.config.local_target_distance
         if d_max is None:
@@ -417,7 +426,7 @@ class RaltperPlanner:
             gap = g[:2] - x0[:2]
             e = gap / max(float(np.hypot(*gap)), 1e-9)
         behind = float(e @ (g[:2] - x0[:2]))
-        if behind <= d_max:
+        if behind <= d_max and not self.config.local_target_past_goal:
             return g
         out = g.copy()
         out[:2] = g[:2] - (behind - d_max) * e
@@ -654,8 +663,20 @@ class RaltperPolicy:
 
     @classmethod
     def from_env(cls, env: Any, config: RaltperConfig | None = None) -> RaltperPolicy:
-        """A policy for ``env`` (a Gymnasium env or an SB3 ``VecEnv``)."""
-        cfg = config if config is not None else cls.default_config()
+        """A policy for ``env`` (a Gymnasium env or an SB3 ``VecEnv``).
+
+        Without ``config`` the env's preset (:func:`planners.presets.preset_for`: the highway
+        and the parking lot have one) supplies the configuration and may adapt the planner's
+        vehicle model; other envs get :meth:`default_config`.
+        """
+        if config is None:
+            from planners.presets import preset_for
+
+            preset = preset_for(env)
+            cfg = preset.config if preset is not None else cls.default_config()
+            adapt_model = preset.model if preset is not None else None
+        else:
+            cfg, adapt_model = config, None
         if _is_vec_env(env):
             n = int(env.num_envs)
             model = env.get_attr("model", indices=[0])[0]
@@ -693,6 +714,8 @@ class RaltperPolicy:
             def overlay(i: int, info: dict[str, Any]) -> None:
                 base.set_render_overlay(info["plan"], info["risk_ellipses"], "raltper")
 
+        if adapt_model is not None:
+            model = adapt_model(model)
         k = int(obs_space["obstacles"].shape[0]) if "obstacles" in obs_space.spaces else 0
         shape: Literal["disk", "box"] = "box" if "obstacles_size" in obs_space.spaces else "disk"
         noise = env_cfg.get("position_noise_std", env_cfg.get("measurement_noise_std"))
@@ -710,7 +733,8 @@ class RaltperPolicy:
 
     @classmethod
     def default_config(cls) -> RaltperConfig:
-        """The configuration :meth:`from_env` uses when given none."""
+        """The configuration :meth:`from_env` uses when given none and the env has no preset
+        (:mod:`planners.presets`)."""
         return RaltperConfig()
 
     # ------------------------------------------------------------------ SB3 interface

@@ -6,6 +6,7 @@ from dataclasses import replace
 from typing import Any
 
 from planners.baselines import DiskPolicy, NominalMPCPolicy, PathFollowerPolicy, RandomPolicy
+from planners.presets import preset_for
 from planners.raltper import RaltperConfig, RaltperPolicy
 
 __all__ = ["POLICY_NAMES", "make_policy"]
@@ -19,12 +20,20 @@ def make_policy(name: str, env: Any, *, config: RaltperConfig | None = None, see
 
     ``ppo`` / ``sac`` load the pretrained model shipped for the env; ``ppo:PATH`` /
     ``sac:PATH`` load a saved model. ``config`` overrides the MPC settings (its risk fields
-    are set by the name). Raises ``ValueError`` for an unknown name.
+    are set by the name); without it the RALTPER names use the env's preset
+    (:mod:`planners.presets`, the highway and the parking lot) or the default configuration.
+    Raises ``ValueError`` for an unknown name.
     """
     base = config or RaltperConfig()
     if name == "raltper":
-        return RaltperPolicy.from_env(env, base)
+        return RaltperPolicy.from_env(env, config)
     if name == "raltper-halfspace":
+        if config is None:
+            preset = preset_for(env)
+            if preset is not None:
+                policy = RaltperPolicy.from_env(env)
+                policy.config = replace(preset.config, risk_bound="halfspace")
+                return policy
         return RaltperPolicy.from_env(env, replace(base, risk_bound="halfspace"))
     if name == "disk":
         return DiskPolicy.from_env(env, base)

@@ -1,0 +1,194 @@
+"""Per-environment RALTPER presets, applied by :meth:`RaltperPolicy.from_env` without a config.
+
+The lane and open-area envs have no preset: they keep :meth:`RaltperPolicy.default_config`
+exactly. The highway-env variants need other settings than the paper's walkers:
+
+* **highway** (``RaltperHighway-v0``): the goal is 500 m ahead, so the NMPC is attracted to a
+  *local target* (paper Algorithm 1, "get local target") ``local_target_distance`` ahead of the
+  ego on its lane, kept ahead past the goal (the goal is a finish line). With a target D ahead
+  and ``N`` steps of ``dt``, the goal term alone is smallest at the constant speed
+  ``3 D / (dt (2N + 1))`` (m/s): D = 30 m, N = 20 gives ≈ 22 m/s, the traffic's speed. Cars are
+  tracked with the CTRV EKF started at their observed heading and speed, with small heading
+  and yaw-rate noise: the isotropic constant-velocity prior (0.2 m/s per step) grows the
+  lateral risk margin past half a lane within the horizon, which boxed the ego in between
+  the neighbouring lanes' cars (IPOPT then hit its iteration limit). The planner's steering
+  is capped at ``HIGHWAY_STEERING_MAX`` (highway-env allows π/4, which at 25 m/s is a 5 rad/s
+  yaw rate: the cheap steering cost let the NMPC swerve) and the road edges get a margin
+  for the model mismatch (rear-axle model on the observed centre, ``highway.py``).
+* **parking** (``RaltperParking-v0``): Hybrid A* with the car's turning radius (at the
+  centre, where highway-env's slip angle makes the circle larger than ``L / tan δ``) and
+  reverse gears, the path as the reference at a walking speed.
+
+A preset is looked up by the env's ``planner_preset`` attribute when it has one (a name of
+:data:`PRESETS`), else by its class (:class:`~raltper_gym.envs.highway.HighwayEnv`,
+:class:`~raltper_gym.envs.parking.ParkingEnv`), else for a ``VecEnv`` by its ``spec.id``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from planners.hybrid_astar import HybridAStarConfig
+from planners.nmpc import NMPCConfig
+from planners.raltper import RaltperConfig
+from raltper_gym.dynamics import KinematicBicycle, VehicleModel
+
+__all__ = [
+    "HIGHWAY_STEERING_MAX",
+    "PRESETS",
+    "CentreBicycle",
+    "PlannerPreset",
+    "highway_preset",
+    "parking_preset",
+    "preset_for",
+]
+
+#: |δ| bound (rad) of the planner's bicycle on the highway: a 0.5 rad/s yaw rate and about
+#: 12 m/s² of lateral acceleration at 25 m/s with the 5 m wheelbase — far more than a lane
+#: change needs
+HIGHWAY_STEERING_MAX = 0.1
+
+
+@dataclass(frozen=True)
+class PlannerPreset:
+    """A planner configuration for one kind of env.
+
+    ``config`` is the :class:`RaltperConfig`; ``model``, when given, maps the env's vehicle
+    model to the one the planner plans with (the env still clips actions with its own).
+    """
+
+    config: RaltperConfig
+    model: Callable[[VehicleModel], VehicleModel] | None = None
+
+
+@dataclass(frozen=True)
+class CentreBicycle(KinematicBicycle):
+    """highway-env's kinematic bicycle at the vehicle centre: state ``(x, y, θ, v)``.
+
+    ``β = atan(tan δ / 2)``, ``ẋ = v cos(θ + β)``, ``ẏ = v sin(θ + β)``,
+    ``θ̇ = 2 v sin β / wheelbase``, ``v̇ = a`` (m, rad, m/s, m/s², rad; highway-env's
+    ``Vehicle.step`` with the length as wheelbase), so the planner predicts the observed centre
+    without the slip-angle error of the rear-axle model (0.085 m per step at 2 m/s, δ = π/4).
+    """
+
+    def rhs(self, x: Sequence[Any], u: Sequence[Any], ops: Any) -> list[Any]:
+        theta, v = x[2], x[3]
+        a, delta = u[0], u[1]
+        z = ops.tan(delta) / 2.0  # tan β
+        inv = (1.0 + z * z) ** -0.5  # cos β
+        cb, sb = inv, z * inv
+        c, s = ops.cos(theta), ops.sin(theta)
+        return [
+            v * (c * cb - s * sb),
+            v * (s * cb + c * sb),
+            2.0 * v * sb / self.wheelbase,
+            a,
+        ]
+
+
+def _centre_model(model: VehicleModel) -> VehicleModel:
+    if isinstance(model, KinematicBicycle) and not isinstance(model, CentreBicycle):
+        return CentreBicycle(**{f.name: getattr(model, f.name) for f in fields(model)})
+    return model
+
+
+def _cap_steering(limit: float) -> Callable[[VehicleModel], VehicleModel]:
+    def adapt(model: VehicleModel) -> VehicleModel:
+        if isinstance(model, KinematicBicycle):
+            return replace(model, delta_max=min(model.delta_max, limit))
+        return model
+
+    return adapt
+
+
+def highway_preset() -> PlannerPreset:
+    """RALTPER for ``RaltperHighway-v0`` (see the module docstring for the reasons)."""
+    config = RaltperConfig(
+        horizon=20,  # 2 s; 30 steps cost ~1.5x the solve time for no fewer failures
+        tracker="ekf",
+        obstacle_process_std=0.02,  # m per step: the cars' motion noise is in v and θ
+        tracker_options={
+            "heading_std": 5e-4,  # rad per step
+            "speed_std": 0.15,  # m/s per step (IDM speed changes)
+            "yaw_rate_std": 5e-4,  # rad/s per step
+            "initial_heading_std": 5e-3,  # rad: the heading is observed exactly
+            "initial_speed_std": 0.2,  # m/s: so is the speed
+            "initial_yaw_rate_std": 2e-3,  # rad/s
+        },
+        local_target_distance=30.0,  # m ahead on the lane: cruise at about 22 m/s
+        local_target_past_goal=True,
+        nmpc=NMPCConfig(w_ref=0.1, w_goal=0.005, drivable_margin=0.3),
+    )
+    return PlannerPreset(config, _cap_steering(HIGHWAY_STEERING_MAX))
+
+
+def parking_preset() -> PlannerPreset:
+    """RALTPER for ``RaltperParking-v0``: Hybrid A* with reverse, the path as the reference."""
+    # highway-env's centre moves on a circle of radius L / (2 sin β), β = atan(tan δ / 2):
+    # 5.59 m for L = 5 m at δ = π/4 (the rear-axle model's L / tan δ is 5 m)
+    beta = math.atan(math.tan(math.pi / 4) / 2.0)
+    radius = 5.0 / (2.0 * math.sin(beta))
+    config = RaltperConfig(
+        horizon=20,
+        reference="path",
+        reference_speed=1.5,  # m/s along the Hybrid A* path
+        stall_time_s=6.0,
+        astar=HybridAStarConfig(
+            min_turn_radius=1.1 * radius,
+            allow_reverse=True,
+            collision_margin=0.2,
+            time_budget_s=5.0,
+        ),
+        static_margin=0.15,
+        nmpc=NMPCConfig(w_ref=1.0, w_goal=0.05, drivable_margin=0.1, max_cpu_time=0.2),
+    )
+    return PlannerPreset(config, _centre_model)
+
+
+#: preset factories by name
+PRESETS: dict[str, Callable[[], PlannerPreset]] = {
+    "highway": highway_preset,
+    "parking": parking_preset,
+}
+
+_ENV_IDS = {"RaltperHighway-v0": "highway", "RaltperParking-v0": "parking"}
+
+
+def _preset_name(env: Any) -> str | None:
+    if hasattr(env, "num_envs") and hasattr(env, "env_method"):  # an SB3 VecEnv
+        try:
+            name = env.get_attr("planner_preset", indices=[0])[0]
+        except AttributeError:
+            name = None
+        if name is None:
+            spec = env.get_attr("spec", indices=[0])[0]
+            name = _ENV_IDS.get(str(getattr(spec, "id", "")))
+        return None if name is None else str(name)
+    base = getattr(env, "unwrapped", env)
+    name = getattr(base, "planner_preset", None)
+    if name is not None:
+        return str(name)
+    from raltper_gym.envs.highway import HighwayEnv
+    from raltper_gym.envs.parking import ParkingEnv
+
+    if isinstance(base, ParkingEnv):
+        return "parking"
+    if isinstance(base, HighwayEnv):
+        return "highway"
+    return None
+
+
+def preset_for(env: Any) -> PlannerPreset | None:
+    """The preset of ``env`` (a Gymnasium env or an SB3 ``VecEnv``), or None if it has none.
+
+    Raises ``ValueError`` for a ``planner_preset`` name that :data:`PRESETS` does not hold.
+    """
+    name = _preset_name(env)
+    if name is None:
+        return None
+    if name not in PRESETS:
+        raise ValueError(f"unknown planner_preset {name!r}; known: {', '.join(sorted(PRESETS))}")
+    return PRESETS[name]()

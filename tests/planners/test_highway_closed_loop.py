@@ -1,0 +1,90 @@
+"""Seeded closed loops of RALTPER on the highway-env variants (issue 6, item 3).
+
+``make_policy("raltper", env)`` picks the env's preset (:mod:`planners.presets`); these runs
+check that the preset drives the default-density highway without a collision and that the
+presets are found. Closed loops are ``slow`` (about 10 s per highway episode).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("highway_env")
+
+import raltper_gym  # noqa: F401  (registers the env ids)
+from planners import RaltperConfig, make_policy
+from planners.presets import HIGHWAY_STEERING_MAX, preset_for
+from planners.raltper import RaltperPolicy
+
+HIGHWAY_SEEDS = (0, 1, 2)
+
+
+def _episode(env: gym.Env[Any, Any], seed: int, max_steps: int) -> dict[str, Any]:
+    """One closed-loop episode; the last info plus solve counts."""
+    obs, info = env.reset(seed=seed)
+    policy = make_policy("raltper", env)
+    solve_ms: list[float] = []
+    for _ in range(max_steps):
+        action, _ = policy.predict(obs, deterministic=True)
+        solve_ms.append(float(policy.last_info[0]["solve_ms"]))
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    out = dict(info)
+    out["stats"] = policy.stats()[0]
+    out["solve_ms_median"] = float(np.median(solve_ms))
+    return out
+
+
+def test_presets_are_found_and_others_keep_the_default() -> None:
+    hw = gym.make("RaltperHighway-v0")
+    lane = gym.make("RaltperLane-v0")
+    try:
+        preset = preset_for(hw)
+        assert preset is not None and preset.config.local_target_distance is not None
+        policy = RaltperPolicy.from_env(hw)
+        assert policy.config == preset.config
+        assert policy.model.delta_max == pytest.approx(HIGHWAY_STEERING_MAX)  # type: ignore[attr-defined]
+        # an explicit config wins over the preset
+        assert RaltperPolicy.from_env(hw, RaltperConfig()).config == RaltperConfig()
+        assert preset_for(lane) is None
+        assert RaltperPolicy.from_env(lane).config == RaltperConfig()
+        assert make_policy("raltper", lane).config == RaltperConfig()
+    finally:
+        hw.close()
+        lane.close()
+
+
+def test_parking_has_a_preset() -> None:
+    env = gym.make("RaltperParking-v0")
+    try:
+        preset = preset_for(env)
+        assert preset is not None
+        assert preset.config.astar.allow_reverse
+        # the Hybrid A* circle is at least highway-env's centre turning circle (5.59 m)
+        assert preset.config.astar.min_turn_radius >= 5.59
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+def test_highway_closed_loop_has_no_collision() -> None:
+    """A few seeded episodes at the default density: none collides or leaves the road."""
+    env = gym.make("RaltperHighway-v0")
+    results = []
+    try:
+        for seed in HIGHWAY_SEEDS:
+            results.append(_episode(env, seed, max_steps=300))
+    finally:
+        env.close()
+    for seed, info in zip(HIGHWAY_SEEDS, results, strict=True):
+        assert not info["collision"], (seed, info)
+        assert not info["offroad"], (seed, info)
+        assert info["is_success"], (seed, info)
+        stats = info["stats"]
+        # most control cycles are solved (the rest fall back to the shifted plan or braking)
+        assert stats["failures"] <= 0.2 * stats["solves"], (seed, stats)
