@@ -236,3 +236,14 @@ def test_goal_reached_is_success() -> None:
         if term:
             break
     assert term and info["is_success"] and r > 5.0
+
+
+def test_human_render_mode_steps_headless() -> None:
+    """``render_mode="human"`` draws on every step; headless (Agg) it must not fail."""
+    env = gym.make("RaltperLane-v0", render_mode="human")
+    env.reset(seed=0)
+    for _ in range(2):
+        assert env.step(np.zeros(2, dtype=np.float32))[0]["ego"].shape == (3,)
+    assert env.unwrapped._renderer is not None
+    env.close()
+    assert env.unwrapped._renderer is None
