@@ -17,7 +17,9 @@ exactly. The highway-env variants need other settings than the paper's walkers:
   for the model mismatch (rear-axle model on the observed centre, ``highway.py``).
 * **parking** (``RaltperParking-v0``): Hybrid A* with the car's turning radius (at the
   centre, where highway-env's slip angle makes the circle larger than ``L / tan δ``) and
-  reverse gears, the path as the reference at a walking speed.
+  reverse gears, ending in a straight approach into the spot (the centre is off the arc's
+  tangent by the slip angle, so an arc into the goal misses its heading), the path as the
+  reference at a walking speed with a weak goal pull.
 
 A preset is looked up by the env's ``planner_preset`` attribute when it has one (a name of
 :data:`PRESETS`), else by its class (:class:`~raltper_gym.envs.highway.HighwayEnv`,
@@ -135,6 +137,10 @@ def parking_preset() -> PlannerPreset:
         horizon=20,
         reference="path",
         reference_speed=1.5,  # m/s along the Hybrid A* path
+        # the centre slips β (up to 0.46 rad) off the tangent of an arc: a path whose arc ends
+        # at the spot centre left the ego ~0.4 rad off the goal heading; 4 m straight (half
+        # the 8 m spot) lets it straighten first
+        goal_approach_m=4.0,
         stall_time_s=6.0,
         astar=HybridAStarConfig(
             min_turn_radius=1.1 * radius,
@@ -142,8 +148,12 @@ def parking_preset() -> PlannerPreset:
             collision_margin=0.2,
             time_budget_s=5.0,
         ),
-        static_margin=0.15,
-        nmpc=NMPCConfig(w_ref=1.0, w_goal=0.05, drivable_margin=0.1, max_cpu_time=0.2),
+        # highway-env counts a crash when the boxes would overlap after one 1/15 s step at the
+        # current speeds: 0.15 m let seed 8 crash at 3.3 m/s with 0.17 m to spare
+        static_margin=0.3,
+        # a weak goal pull: the path is the reference, and a strong pull towards the spot cut
+        # the path's reverse legs (seed 1 then got stuck by a parked car)
+        nmpc=NMPCConfig(w_ref=1.0, w_goal=0.005, drivable_margin=0.1, max_cpu_time=0.2),
     )
     return PlannerPreset(config, _centre_model)
 

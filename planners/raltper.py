@@ -59,6 +59,11 @@ class RaltperConfig:
     reference_speed: float | None = None  #: speed along the Hybrid A* path (m/s); None = 0.8 v_max
     stall_time_s: float = 3.0  #: no progress for this long ⇒ stall (s)
     stall_progress_m: float = 0.3  #: progress needed within stall_time_s (m)
+    #: end the Hybrid A* path with a straight approach this long (m) into a goal pose
+    #: ``(x, y, θ)`` along θ (0: search to the goal itself). A car-like body whose reference
+    #: point slips in a turn (highway-env's centre) is ``β`` off the path's tangent on an arc,
+    #: so an arc that ends at the goal leaves it ``β`` off the goal heading
+    goal_approach_m: float = 0.0
     nmpc: NMPCConfig = field(default_factory=NMPCConfig)  #: weights and IPOPT settings
     astar: HybridAStarConfig = field(default_factory=HybridAStarConfig)  #: initial path search
 
@@ -77,7 +82,7 @@ class RaltperConfig:
             raise ValueError(
                 f"reference must be 'auto', 'previous' or 'path', got {self.reference!r}"
             )
-        for name in ("margin", "static_margin"):
+        for name in ("margin", "static_margin", "goal_approach_m"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0 m")
         for name in ("obstacle_process_std", "local_target_distance"):
@@ -253,9 +258,13 @@ class RaltperPlanner:
     def _search_path(self, pose: np.ndarray) -> np.ndarray:
         self.stats["replans"] += 1
         if self.scenario.static_obstacles:
-            res = self._astar.plan(
-                [float(v) for v in pose[:3]], [float(v) for v in self.scenario.goal]
-            )
+            start = [float(v) for v in pose[:3]]
+            approach = self._approach_path(pose)
+            if approach is not None:
+                res = self._astar.plan(start, [float(v) for v in approach[0]])
+                if res.success and len(res.path) >= 2:
+                    return np.vstack([np.asarray(res.path, dtype=float), approach[1:]])
+            res = self._astar.plan(start, [float(v) for v in self.scenario.goal])
             if res.success and len(res.path) >= 2:
                 return np.asarray(res.path, dtype=float)
         # an empty map (or no path): the straight line to the goal is the search's answer
@@ -265,6 +274,26 @@ class RaltperPlanner:
         xy = np.linspace(pose[:2], g[:2], n)
         th = np.full(n, math.atan2(g[1] - pose[1], g[0] - pose[0]))
         return np.column_stack((xy, th))
+
+    def _approach_path(self, pose: np.ndarray) -> np.ndarray | None:
+        """The straight ``goal_approach_m`` into the goal pose (its first pose is where the
+        search should end), or None: no approach set, no goal heading, the ego already on
+        the approach line's last stretch, or the straight motion not free."""
+        length = self.config.goal_approach_m
+        g = np.asarray(self.scenario.goal, dtype=float).reshape(-1)
+        if length <= 0.0 or g.size < 3:
+            return None
+        e = np.array([math.cos(float(g[2])), math.sin(float(g[2]))])
+        if float(np.hypot(*(g[:2] - pose[:2]))) <= length:
+            return None
+        pre = g[:2] - length * e
+        if not self._astar.checker.motion_free(
+            float(pre[0]), float(pre[1]), float(g[2]), 0.0, length, self.config.astar.collision_step
+        ):
+            return None
+        n = max(2, math.ceil(length / self.config.astar.path_resolution) + 1)
+        xy = pre + np.linspace(0.0, length, n)[:, None] * e
+        return np.column_stack((xy, np.full(n, float(g[2]))))
 
     def _path_reference(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """N+1 states along the Hybrid A* path from the point closest to ``x0``, and controls."""

@@ -1,8 +1,9 @@
 """Seeded closed loops of RALTPER on the highway-env variants (issue 6, item 3).
 
 ``make_policy("raltper", env)`` picks the env's preset (:mod:`planners.presets`); these runs
-check that the preset drives the default-density highway without a collision and that the
-presets are found. Closed loops are ``slow`` (about 10 s per highway episode).
+check that the preset drives the default-density highway without a collision, that it parks
+in the parking lot and that the presets are found. Closed loops are ``slow`` (about 10 s per
+highway episode, 3 to 10 s per parking episode).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from planners.presets import HIGHWAY_STEERING_MAX, preset_for
 from planners.raltper import RaltperPolicy
 
 HIGHWAY_SEEDS = (0, 1, 2)
+PARKING_SEEDS = (0, 1, 2)
 
 
 def _episode(env: gym.Env[Any, Any], seed: int, max_steps: int) -> dict[str, Any]:
@@ -88,3 +90,19 @@ def test_highway_closed_loop_has_no_collision() -> None:
         stats = info["stats"]
         # most control cycles are solved (the rest fall back to the shifted plan or braking)
         assert stats["failures"] <= 0.2 * stats["solves"], (seed, stats)
+
+
+@pytest.mark.slow
+def test_parking_closed_loop_parks() -> None:
+    """A few seeded episodes: the ego reaches the spot (≤ 0.5 m, ≤ 0.25 rad) without a crash."""
+    env = gym.make("RaltperParking-v0")
+    results = []
+    try:
+        for seed in PARKING_SEEDS:
+            results.append(_episode(env, seed, max_steps=400))
+    finally:
+        env.close()
+    for seed, info in zip(PARKING_SEEDS, results, strict=True):
+        assert not info["collision"], (seed, info)
+        assert info["is_success"], (seed, info)
+        assert info["distance_to_goal"] <= 0.5 and info["heading_error"] <= 0.25, (seed, info)
