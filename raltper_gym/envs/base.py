@@ -17,7 +17,7 @@ from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance
 from raltper_gym.obstacles import PedestrianWorld
 from raltper_gym.scenarios import Scenario
 
-__all__ = ["RaltperEnv", "check_action"]
+__all__ = ["RaltperEnv", "RenderOverlayMixin", "check_action"]
 
 _OBS_MARGIN = 50.0  # m beyond the drivable area that observation boxes still cover
 
@@ -48,7 +48,41 @@ def wrap_angle(theta: float) -> float:
     return (theta + math.pi) % (2.0 * math.pi) - math.pi
 
 
-class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+class RenderOverlayMixin:
+    """The planners' drawing hook and the missing-render-mode warning, shared by every env."""
+
+    render_mode: str | None
+    _overlay: dict[str, Any]
+
+    def set_render_overlay(
+        self,
+        plan: np.ndarray | None = None,
+        ellipses: Sequence[Ellipse] = (),
+        label: str | None = None,
+    ) -> None:
+        """Hook for planners: draw ``plan`` (``(M, ≥2)`` planned states, m) and risk ``ellipses``
+        (world frame) on the next frames.
+
+        The overlay stays until the next call or ``reset``; pass nothing to clear it.
+        """
+        self._overlay = {
+            "plan": None if plan is None else np.asarray(plan, dtype=float),
+            "ellipses": tuple(ellipses),
+            "label": label,
+        }
+
+    def _render_disabled(self) -> bool:
+        """True (with Gymnasium's usual warning) when the env was made without a render_mode."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' or "
+                "'human' to gym.make"
+            )
+            return True
+        return False
+
+
+class RaltperEnv(RenderOverlayMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     """Base class: a differential-drive ego among static shapes and walking pedestrians.
 
     Subclasses provide :meth:`default_config`, :meth:`_validate` and :meth:`_make_scenario`.
@@ -309,28 +343,8 @@ class RaltperEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         }
 
     # ---------------------------------------------------------------- rendering
-    def set_render_overlay(
-        self,
-        plan: np.ndarray | None = None,
-        ellipses: Sequence[Ellipse] = (),
-        label: str | None = None,
-    ) -> None:
-        """Hook for planners: draw ``plan`` (``(M, ≥2)`` planned states, m) and risk ``ellipses``.
-
-        The overlay stays until the next call or ``reset``; pass nothing to clear it.
-        """
-        self._overlay = {
-            "plan": None if plan is None else np.asarray(plan, dtype=float),
-            "ellipses": tuple(ellipses),
-            "label": label,
-        }
-
     def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            gym.logger.warn(
-                "render() called without a render_mode; pass render_mode='rgb_array' or "
-                "'human' to gym.make"
-            )
+        if self._render_disabled():
             return None
         from raltper_gym.rendering import Renderer
 

@@ -22,8 +22,8 @@ from gymnasium import spaces
 
 from raltper_gym.config import merge_config
 from raltper_gym.dynamics import KinematicBicycle
-from raltper_gym.envs.base import check_action, wrap_angle
-from raltper_gym.geometry import Ellipse, Polygon, boundary, distance
+from raltper_gym.envs.base import RenderOverlayMixin, check_action, wrap_angle
+from raltper_gym.geometry import Polygon, boundary, distance
 from raltper_gym.scenarios import Scenario
 
 __all__ = [
@@ -123,7 +123,7 @@ def from_highway_action(
 
 
 # ------------------------------------------------------------------------------- shared base
-class HighwayEnvBase(gym.Env[dict[str, np.ndarray], np.ndarray]):
+class HighwayEnvBase(RenderOverlayMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     """A highway-env env driven in physical units, observed and checked the raltper way.
 
     The wrapped highway-env env (:attr:`highway_env`) simulates; this class maps the action,
@@ -518,29 +518,9 @@ class HighwayEnvBase(gym.Env[dict[str, np.ndarray], np.ndarray]):
         }
 
     # ---------------------------------------------------------------- rendering
-    def set_render_overlay(
-        self,
-        plan: np.ndarray | None = None,
-        ellipses: Sequence[Ellipse] = (),
-        label: str | None = None,
-    ) -> None:
-        """Hook for planners: draw ``plan`` (``(M, ≥2)`` planned states, m) and risk ``ellipses``.
-
-        Drawn over highway-env's frame in world coordinates; the overlay stays until the next
-        call or ``reset``; pass nothing to clear it.
-        """
-        self._overlay = {
-            "plan": None if plan is None else np.asarray(plan, dtype=float),
-            "ellipses": tuple(ellipses),
-            "label": label,
-        }
-
+    # set_render_overlay (RenderOverlayMixin): drawn over highway-env's frame in world coordinates
     def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            gym.logger.warn(
-                "render() called without a render_mode; pass render_mode='rgb_array' or "
-                "'human' to gym.make"
-            )
+        if self._render_disabled():
             return None
         frame = self._inner.render()
         viewer = getattr(self._inner, "viewer", None)
