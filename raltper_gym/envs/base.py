@@ -17,7 +17,7 @@ from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance
 from raltper_gym.obstacles import PedestrianWorld
 from raltper_gym.scenarios import Scenario
 
-__all__ = ["RaltperEnv", "RenderOverlayMixin", "check_action"]
+__all__ = ["RaltperEnv", "CommonEnvMixin", "check_action"]
 
 _OBS_MARGIN = 50.0  # m beyond the drivable area that observation boxes still cover
 
@@ -48,11 +48,35 @@ def wrap_angle(theta: float) -> float:
     return (theta + math.pi) % (2.0 * math.pi) - math.pi
 
 
-class RenderOverlayMixin:
-    """The planners' drawing hook and the missing-render-mode warning, shared by every env."""
+class CommonEnvMixin:
+    """What every raltper_gym env shares: render modes, the checked config merge, the planners'
+    drawing hook and the missing-render-mode warning."""
+
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
 
     render_mode: str | None
+    config: dict[str, Any]
     _overlay: dict[str, Any]
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """The default configuration; ``config=`` is merged into it with checked keys."""
+        raise NotImplementedError
+
+    def _validate(self, cfg: dict[str, Any]) -> None:
+        """Raise ``ValueError`` for impossible values in the merged ``cfg``."""
+
+    def _configure(self, config: dict[str, Any] | None, render_mode: str | None) -> None:
+        """Merge ``config`` into :meth:`default_config` (unknown keys raise), validate it, and
+        check ``render_mode``."""
+        self.config = merge_config(self.default_config(), config)
+        self._validate(self.config)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
 
     def set_render_overlay(
         self,
@@ -82,27 +106,18 @@ class RenderOverlayMixin:
         return False
 
 
-class RaltperEnv(RenderOverlayMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
+class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     """Base class: a differential-drive ego among static shapes and walking pedestrians.
 
     Subclasses provide :meth:`default_config`, :meth:`_validate` and :meth:`_make_scenario`.
     """
-
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
 
     #: number of dynamic-obstacle slots in the observation (zero-padded)
     max_obstacles: int = 1
 
     def __init__(self, config: dict[str, Any] | None = None, render_mode: str | None = None):
         super().__init__()
-        self.config = merge_config(self.default_config(), config)
-        self._validate(self.config)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
-        self.render_mode = render_mode
+        self._configure(config, render_mode)
         cfg = self.config
         self.dt = float(cfg["dt"])
         self.model = DifferentialDrive(

@@ -20,9 +20,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from raltper_gym.config import merge_config
 from raltper_gym.dynamics import KinematicBicycle
-from raltper_gym.envs.base import RenderOverlayMixin, check_action, wrap_angle
+from raltper_gym.envs.base import CommonEnvMixin, check_action, wrap_angle
 from raltper_gym.geometry import Polygon, boundary, distance
 from raltper_gym.scenarios import Scenario
 
@@ -123,7 +122,7 @@ def from_highway_action(
 
 
 # ------------------------------------------------------------------------------- shared base
-class HighwayEnvBase(RenderOverlayMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
+class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     """A highway-env env driven in physical units, observed and checked the raltper way.
 
     The wrapped highway-env env (:attr:`highway_env`) simulates; this class maps the action,
@@ -133,21 +132,12 @@ class HighwayEnvBase(RenderOverlayMixin, gym.Env[dict[str, np.ndarray], np.ndarr
     :meth:`_make_scenario`, :meth:`_goal_observation` and :meth:`_goal_status`.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
-
     #: whether the other vehicles are dynamic obstacles listed in the observation
     dynamic_obstacles: bool = True
 
     def __init__(self, config: dict[str, Any] | None = None, render_mode: str | None = None):
         super().__init__()
-        self.config = merge_config(self.default_config(), config)
-        self._validate(self.config)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
-        self.render_mode = render_mode
+        self._configure(config, render_mode)
         cfg = self.config
         self.dt = float(cfg["dt"])
         self.acceleration_range = (
@@ -518,7 +508,7 @@ class HighwayEnvBase(RenderOverlayMixin, gym.Env[dict[str, np.ndarray], np.ndarr
         }
 
     # ---------------------------------------------------------------- rendering
-    # set_render_overlay (RenderOverlayMixin): drawn over highway-env's frame in world coordinates
+    # set_render_overlay (CommonEnvMixin): drawn over highway-env's frame in world coordinates
     def render(self) -> np.ndarray | None:
         if self._render_disabled():
             return None
