@@ -17,7 +17,7 @@ from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance
 from raltper_gym.obstacles import PedestrianWorld
 from raltper_gym.scenarios import Scenario
 
-__all__ = ["RaltperEnv", "CommonEnvMixin", "check_action"]
+__all__ = ["CommonEnvMixin", "RaltperEnv", "check_action"]
 
 _OBS_MARGIN = 50.0  # m beyond the drivable area that observation boxes still cover
 
