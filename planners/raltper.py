@@ -201,7 +201,6 @@ class RaltperPlanner:
         #: the obstacle id each slot's track belongs to (observation key "obstacles_id")
         self._slot_ids: dict[int, int] = {}
         self._prev: PlanResult | None = None
-        self._prev_fallback_plan: tuple[np.ndarray, np.ndarray] | None = None
         self._u_prev = np.zeros(self.model.nu)
         self._path: np.ndarray | None = None
         self._seed_from_path = True
@@ -397,6 +396,7 @@ class RaltperPlanner:
         res = self.problem.solve(p, lbg, w0, lam_g0, lam_x0)
         self.stats["solves"] += 1
         fallback = False
+        how = None
         status = res.status
         if res.success:
             u = self.model.clip_control(res.controls[0])
@@ -410,7 +410,6 @@ class RaltperPlanner:
             status = "fallback"
             self._seed_from_path = True  # re-seed the next solve from the path
             self._prev = None
-            self.last_fallback = how
         self._u_prev = u.copy()
 
         # 4. progress watchdog
@@ -430,6 +429,7 @@ class RaltperPlanner:
             "kappa": kap,
             "d_min": radii,
             "stalled": stalled,
+            "fallback_kind": how,  # None, "shifted" (previous plan, re-checked) or "brake"
             "risk_ellipses": self._risk_ellipses(preds, kap),
         }
         self._t += self.dt
@@ -480,6 +480,7 @@ class RaltperPlanner:
             "kappa": self._kappa(),
             "d_min": radii,
             "stalled": False,
+            "fallback_kind": "brake",
             "risk_ellipses": [],
             "message": self.infeasible,
         }

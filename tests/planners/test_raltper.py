@@ -129,7 +129,7 @@ def test_infeasible_start_brakes_and_reports() -> None:
     assert info["collision"]
     action, _ = policy.predict(obs)
     diag = policy.last_info[0]
-    assert diag["fallback"] and diag["status"] == "fallback"
+    assert diag["fallback"] and diag["status"] == "fallback" and diag["fallback_kind"] == "brake"
     assert diag["solver_status"] != "Solve_Succeeded"
     np.testing.assert_allclose(action, [0.0, 0.0])
     assert policy.stats()[0]["fallbacks"] == 1
