@@ -61,6 +61,7 @@ __all__ = [
     "intersects",
     "point_distance",
     "rotation",
+    "wrap_angle",
 ]
 
 Pose: TypeAlias = Sequence[float] | np.ndarray
@@ -152,6 +153,13 @@ def _finite_float(value: Any, name: str) -> float:
 def _readonly(arr: np.ndarray) -> np.ndarray:
     arr.flags.writeable = False
     return arr
+
+
+def wrap_angle(theta: Any) -> Any:
+    """``theta`` (rad, a float or an array) wrapped to ``[-π, π)``: ``(θ + π) mod 2π − π``."""
+    if isinstance(theta, np.ndarray):
+        return np.mod(theta + math.pi, 2.0 * math.pi) - math.pi
+    return (float(theta) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def rotation(theta: float) -> np.ndarray:
