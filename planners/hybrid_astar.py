@@ -44,7 +44,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance, point_distance
+from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance, point_distance, wrap_angle
 
 if TYPE_CHECKING:
     from raltper_gym.scenarios import Scenario
@@ -253,17 +253,12 @@ def _advance(x: float, y: float, th: float, kappa: float, s: float) -> tuple[flo
     )
 
 
-def _wrap(a: float) -> float:
-    """Angle wrapped to ``[-π, π)``."""
-    return (a + math.pi) % _TWO_PI - math.pi
-
-
 def integrate_pieces(start: PoseLike, pieces: Sequence[PathPiece]) -> np.ndarray:
     """End pose ``(x, y, θ)`` (θ wrapped to ``[-π, π)``) of ``pieces`` driven from ``start``."""
     x, y, th = float(start[0]), float(start[1]), float(start[2])
     for kappa, s in pieces:
         x, y, th = _advance(x, y, th, kappa, s)
-    return np.array([x, y, _wrap(th)])
+    return np.array([x, y, wrap_angle(th)])
 
 
 def pieces_length(pieces: Sequence[PathPiece]) -> float:
@@ -495,7 +490,7 @@ def _local(start: PoseLike, goal: PoseLike, radius: float) -> tuple[float, ...]:
     return (
         (c * dx + s * dy) / radius,
         (-s * dx + c * dy) / radius,
-        _wrap(float(goal[2]) - float(start[2])),
+        wrap_angle(float(goal[2]) - float(start[2])),
     )
 
 
@@ -516,7 +511,7 @@ def _sorted_checked(
         if (
             abs(end[0] - goal[0]) < tol
             and abs(end[1] - goal[1]) < tol
-            and abs(_wrap(end[2] - float(goal[2]))) < 1e-6
+            and abs(wrap_angle(end[2] - float(goal[2]))) < 1e-6
         ):
             out.append(pieces)
             if limit is not None and len(out) >= limit:
@@ -1485,7 +1480,7 @@ class HybridAStar:
         if math.hypot(x - gx, y - gy) > cfg.goal_xy_tolerance:
             return False
         tol = cfg.goal_heading_tolerance
-        return tol is None or abs(_wrap(th - gth)) <= tol
+        return tol is None or abs(wrap_angle(th - gth)) <= tol
 
     def _primitive_free(
         self, x: float, y: float, th: float, c: float, s: float, prim: _Primitive
@@ -1524,7 +1519,7 @@ class HybridAStar:
         path, dirs = sample_pieces(start, pieces, self.config.path_resolution)
         if goal is not None:  # the analytic shot ends at the goal up to round-off
             path[-1, :2] = goal[:2]
-            path[-1, 2] = path[-1, 2] + _wrap(goal[2] - path[-1, 2])
+            path[-1, 2] = path[-1, 2] + wrap_angle(goal[2] - path[-1, 2])
         return HybridAStarResult(
             success=True,
             path=path,
