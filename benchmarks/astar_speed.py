@@ -1,4 +1,4 @@
-"""Speed of the Hybrid A* initial path search (planners/hybrid_astar.py).
+"""Speed of the Hybrid A* initial path search (planners/hybrid_astar/).
 
 Run: ``python benchmarks/astar_speed.py [--runs 10]``. Prints a markdown table with, per case,
 the median over ``--runs`` runs of
