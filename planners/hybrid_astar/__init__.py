@@ -1,4 +1,4 @@
-"""Hybrid A*: the initial path search of RALTPER (paper Algorithm 1, line 4), with a time budget.
+"""Hybrid A*: the initial path search of RALTPER (paper Algorithm 1, line 4), with a work budget.
 
 The search (Dolgov et al., 2010) expands continuous poses ``(x, y, θ)`` with arcs of constant
 curvature, forward and (optionally) in reverse, and keeps one pose per cell of an
@@ -20,6 +20,10 @@ With ``swept_check`` (the default) a motion is checked at the midpoints of sub-s
 than ``collision_step``, with the margin raised by how far any footprint point can move within
 half a sub-step: then every pose along the continuous path, not only the samples, keeps
 ``collision_margin`` from the obstacles and stays in the drivable area.
+
+The search's budget is a number of node expansions (``HybridAStarConfig.max_expansions``), so
+that a result never depends on how busy the machine is; a wall-clock budget
+(``time_budget_s``) is off unless set, for real-time use.
 
 One concept per module, each importing only the ones before it:
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,15 +52,30 @@ class HybridAStarConfig:
     smallest cost estimate still open (``math.inf``, the default: return the first solution,
     as classic Hybrid A* does; 0.1: a path provably within about 10 % of the best the lattice
     and the heuristic allow, at the price of many more expansions when reversing is needed,
-    since the heuristic ignores headings). The best path so far is returned when the time
-    budget runs out."""
+    since the heuristic ignores headings). The best path so far is returned when a budget
+    (``max_expansions``, ``time_budget_s``) runs out."""
     goal_xy_tolerance: float = 0.3
     """A search pose this close (m) to the goal position (and heading) ends the search."""
     goal_heading_tolerance: float | None = 0.15
     """Heading tolerance (rad) of that test, or ``None`` to ignore the heading there (the
     analytic shot always aims at the goal's heading)."""
-    time_budget_s: float = 1.0
-    """Wall-clock budget (s) of one :meth:`HybridAStar.plan` call, heuristic table included."""
+    max_expansions: int = 10_000
+    """Work budget of one :meth:`HybridAStar.plan` call: how many search nodes it may expand.
+    The default budget, because it makes the result independent of how busy the machine is.
+    It bounds all the work: an expansion checks at most one motion per primitive (``n_steer``,
+    twice that with reverse) and at most ``analytic_candidates`` analytic shots, and every
+    heap entry comes from one of those checks, so the primitives and the shots need no count
+    of their own. When the budget is spent, the search returns the best path found so far, or
+    else a failure whose message names the budget. The package's own searches (the paper's
+    open area and random layouts with the rectangle and the disk footprint, the parking lot
+    with its preset) use at most 71 expansions (median 1), and backing into a dead end takes
+    790, so 10 000 leaves ample headroom; a search that fails at this budget takes 1 to 3 s
+    on a 2-core development machine."""
+    time_budget_s: float | None = None
+    """Optional wall-clock budget (s) of one call, heuristic table included, checked in
+    addition to ``max_expansions`` between expansions, analytic shots and primitives. ``None``
+    (the default) means no wall-clock budget. Set it only where real-time behaviour is wanted:
+    with it, a loaded machine can change the result."""
     collision_margin: float = 0.0
     """Required distance (m) between the footprint and every obstacle (strictly greater)."""
     collision_step: float = 0.1
@@ -80,7 +96,6 @@ class HybridAStarConfig:
             "xy_resolution",
             "step",
             "min_turn_radius",
-            "time_budget_s",
             "collision_step",
             "clearance_resolution",
             "heuristic_resolution",
@@ -90,6 +105,19 @@ class HybridAStarConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        if (
+            isinstance(self.max_expansions, bool)
+            or not isinstance(self.max_expansions, numbers.Integral)
+            or self.max_expansions < 1
+        ):
+            raise ValueError(f"max_expansions must be an integer >= 1, got {self.max_expansions!r}")
+        if self.time_budget_s is not None and not (
+            math.isfinite(self.time_budget_s) and self.time_budget_s > 0.0
+        ):
+            raise ValueError(
+                f"time_budget_s must be None or a positive finite number (s), "
+                f"got {self.time_budget_s!r}"
+            )
         if self.heading_bins < 1:
             raise ValueError(f"heading_bins must be >= 1, got {self.heading_bins}")
         if self.n_steer < 1 or self.n_steer % 2 == 0:
@@ -135,9 +163,11 @@ class HybridAStarResult:
     path: np.ndarray  #: (M, 3) poses (m, m, rad)
     directions: np.ndarray  #: (M,) +1 forward / -1 reverse
     length: float  #: arc length of the path (m), both directions counted positive
-    expansions: int  #: search nodes expanded
+    expansions: int  #: search nodes expanded (what ``max_expansions`` bounds)
     time_s: float  #: wall-clock time of the call (s), heuristic table included
-    message: str  #: "path found", or why it failed
+    #: "path found" (noting the budget when one cut the search short and the best path so far
+    #: is returned), or why it failed (naming the budget when one ran out)
+    message: str
     heuristic_time_s: float = 0.0  #: part of ``time_s`` spent building the goal's table (s)
     analytic: bool = False  #: whether the path ends with an analytic (Reeds–Shepp/Dubins) shot
 

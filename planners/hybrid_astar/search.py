@@ -71,7 +71,8 @@ class HybridAStar:
 
     Construction builds the clearance grid and the free-cell graph of the heuristic (once per
     map); :meth:`plan` builds the holonomic table of its goal (cached per goal cell) and
-    searches within ``config.time_budget_s``.
+    searches within ``config.max_expansions`` node expansions (and within
+    ``config.time_budget_s`` of wall-clock time, when that is set).
     """
 
     def __init__(
@@ -194,7 +195,9 @@ class HybridAStar:
         expansions = 0
         kmax = 1.0 / cfg.min_turn_radius
         w = cfg.heuristic_weight
-        budget = cfg.time_budget_s
+        max_expansions = cfg.max_expansions
+        timed = cfg.time_budget_s is not None  # the wall-clock budget is checked only when set
+        deadline = cfg.time_budget_s if cfg.time_budget_s is not None else math.inf
         accept = 1.0 + cfg.suboptimality
         prims = self._primitives
         shots = reeds_shepp_paths if cfg.allow_reverse else dubins_paths
@@ -218,13 +221,21 @@ class HybridAStar:
             res.message += note
             return res
 
+        def out_of(budget: str) -> HybridAStarResult:
+            """The result when the ``budget`` ("expansion" or "time") has run out."""
+            if budget == "expansion":
+                name = f"max_expansions={max_expansions}"
+            else:
+                name = f"time_budget_s={deadline:g}"
+            if incumbent is not None:
+                return finish(f" ({budget} budget reached, {name}; best so far)")
+            return HybridAStarResult.failure(
+                f"{budget} budget exhausted ({name})", expansions, elapsed(), h_time
+            )
+
         while open_heap:
-            if elapsed() > budget:
-                if incumbent is not None:
-                    return finish(" (time budget reached; best so far)")
-                return HybridAStarResult.failure(
-                    "time budget exhausted", expansions, elapsed(), h_time
-                )
+            if timed and elapsed() > deadline:
+                return out_of("time")
             f, _, nid = heapq.heappop(open_heap)
             if incumbent is not None and incumbent[0] <= accept * f:
                 return finish()
@@ -232,6 +243,8 @@ class HybridAStar:
             key = self._key(node.x, node.y, node.th)
             if key in closed or node.g > best_g.get(key, math.inf) + 1e-9:
                 continue
+            if expansions >= max_expansions:
+                return out_of("expansion")
             closed.add(key)
             expansions += 1
             x, y, th = node.x, node.y, node.th
@@ -250,7 +263,7 @@ class HybridAStar:
                 for cand in shots(
                     (x, y, th), goal_pose, cfg.min_turn_radius, cfg.analytic_candidates
                 ):
-                    if elapsed() > budget:
+                    if timed and elapsed() > deadline:
                         break
                     cost = node.g + self._pieces_cost(cand, ndir, node.kappa)
                     if incumbent is not None and cost >= incumbent[0]:
@@ -264,7 +277,7 @@ class HybridAStar:
                     return finish()
             c, s = math.cos(th), math.sin(th)
             for prim in prims:
-                if elapsed() > budget:
+                if timed and elapsed() > deadline:
                     break
                 dx, dy, dth = prim.end
                 nx_ = x + c * dx - s * dy

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -95,7 +97,7 @@ def test_ego_path_is_valid(scenario: Scenario, ego_result: HybridAStarResult) ->
         ego_result, scenario.footprint, scenario, scenario.start, scenario.goal, HybridAStarConfig()
     )
     assert ego_result.message == "path found"
-    assert ego_result.time_s < HybridAStarConfig().time_budget_s
+    assert ego_result.expansions < HybridAStarConfig().max_expansions
 
 
 def test_ego_takes_the_gap(ego_result: HybridAStarResult) -> None:
@@ -136,7 +138,7 @@ def test_reverse_into_a_pocket() -> None:
     sc = _dead_end_corridor()
     start = np.array([2.0, 6.0, 0.0])
     goal = np.array([10.3, 6.0, math.pi])
-    cfg = HybridAStarConfig(time_budget_s=5.0)
+    cfg = HybridAStarConfig()
     result = HybridAStar.from_scenario(sc, cfg).plan(start, goal)
     assert_path_valid(result, sc.footprint, sc, start, goal, cfg)
     assert np.any(result.directions == -1)
@@ -197,12 +199,11 @@ def test_enclosed_goal_fails_fast() -> None:
         Polygon.rectangle(0.4, 3.4, center=(11.8, 9.0)),
     )
     sc = _scenario(walls)
-    cfg = HybridAStarConfig(time_budget_s=0.5)
-    planner = HybridAStar.from_scenario(sc, cfg)
+    planner = HybridAStar.from_scenario(sc)
     result = planner.plan(np.array([2.0, 2.0, 0.0]), np.array([9.0, 9.0, 0.0]))
     assert not result.success
     assert result.message.startswith("no path exists")
-    assert result.time_s <= cfg.time_budget_s + 0.1
+    assert result.expansions == 0  # the holonomic relaxation settles it before any expansion
 
 
 def test_unreachable_goal_fails_quickly_when_the_space_is_small() -> None:
@@ -210,36 +211,113 @@ def test_unreachable_goal_fails_quickly_when_the_space_is_small() -> None:
     back in, and the map is too cramped to turn around), yet the holonomic relaxation sees a
     way: the search exhausts the space."""
     sc = _dead_end_corridor()
-    cfg = HybridAStarConfig(allow_reverse=False, time_budget_s=1.0)
+    cfg = HybridAStarConfig(allow_reverse=False)
     result = HybridAStar.from_scenario(sc, cfg).plan([2.0, 6.0, 0.0], [10.3, 6.0, math.pi])
     assert not result.success
-    assert result.message in ("time budget exhausted", "no path exists (search space exhausted)")
+    assert result.message == "no path exists (search space exhausted)"
     assert result.expansions > 0
-    assert result.time_s <= cfg.time_budget_s + 0.1
+    assert result.expansions < cfg.max_expansions
 
 
-def test_unreachable_goal_stops_at_the_time_budget() -> None:
+def test_unreachable_goal_stops_at_the_expansion_budget() -> None:
     """The same dead end at the edge of a 30 m x 30 m map: too many poses to exhaust."""
     sc = _dead_end_corridor(size=30.0)
-    cfg = HybridAStarConfig(allow_reverse=False, time_budget_s=0.3)
+    cfg = HybridAStarConfig(allow_reverse=False, max_expansions=2000)
+    planner = HybridAStar.from_scenario(sc, cfg)
+    result = planner.plan([5.0, 15.0, 0.0], [28.3, 15.0, math.pi])
+    assert not result.success
+    assert result.message == "expansion budget exhausted (max_expansions=2000)"
+    assert result.expansions == cfg.max_expansions
+
+
+def test_expansion_budget_returns_the_best_path_so_far() -> None:
+    """With a strict optimality bound the search keeps improving; at the budget it returns
+    the best path it has instead of failing."""
+    sc = _dead_end_corridor(size=30.0)
+    cfg = HybridAStarConfig(suboptimality=0.0, max_expansions=2000)
+    result = HybridAStar.from_scenario(sc, cfg).plan([5.0, 15.0, 0.0], [28.3, 15.0, math.pi])
+    assert result.success
+    assert result.message.startswith("path found")
+    assert "expansion budget reached, max_expansions=2000" in result.message
+    assert result.expansions == cfg.max_expansions
+
+
+def test_too_small_a_budget_fails_and_names_it() -> None:
+    """Backing into the pocket takes 790 expansions; with 100 the search gives up."""
+    sc = _dead_end_corridor()
+    cfg = HybridAStarConfig(max_expansions=100)
+    result = HybridAStar.from_scenario(sc, cfg).plan([2.0, 6.0, 0.0], [10.3, 6.0, math.pi])
+    assert not result.success
+    assert result.message == "expansion budget exhausted (max_expansions=100)"
+    assert result.expansions == 100
+    assert result.path.shape == (0, 3)
+
+
+def test_time_budget_still_applies_when_set() -> None:
+    """A wall-clock budget, off by default, stops the search when a user sets it."""
+    sc = _dead_end_corridor(size=30.0)
+    cfg = HybridAStarConfig(allow_reverse=False, max_expansions=10**9, time_budget_s=0.3)
     planner = HybridAStar.from_scenario(sc, cfg)
     t0 = time.perf_counter()
     result = planner.plan([5.0, 15.0, 0.0], [28.3, 15.0, math.pi])
     wall = time.perf_counter() - t0
     assert not result.success
-    assert result.message == "time budget exhausted"
-    assert wall <= cfg.time_budget_s + 0.1
+    assert result.message == "time budget exhausted (time_budget_s=0.3)"
+    assert wall <= 0.3 + 0.1
 
 
 def test_time_budget_returns_the_best_path_so_far() -> None:
-    """With a strict optimality bound the search keeps improving; at the budget it returns
-    the best path it has instead of failing."""
+    """At a wall-clock budget, too, the search returns the best path it has."""
     sc = _dead_end_corridor(size=30.0)
-    cfg = HybridAStarConfig(suboptimality=0.0, time_budget_s=0.3)
+    cfg = HybridAStarConfig(suboptimality=0.0, max_expansions=10**9, time_budget_s=0.3)
     result = HybridAStar.from_scenario(sc, cfg).plan([5.0, 15.0, 0.0], [28.3, 15.0, math.pi])
     assert result.success
-    assert result.message.startswith("path found")
-    assert result.time_s <= cfg.time_budget_s + 0.1
+    assert "time budget reached, time_budget_s=0.3" in result.message
+    assert result.time_s <= 0.3 + 0.1
+
+
+# --- determinism ------------------------------------------------------------------------------
+
+
+def test_the_same_search_gives_the_same_result() -> None:
+    sc = _dead_end_corridor()
+    start, goal = [2.0, 6.0, 0.0], [10.3, 6.0, math.pi]
+    first = HybridAStar.from_scenario(sc).plan(start, goal)
+    second = HybridAStar.from_scenario(sc).plan(start, goal)
+    assert first.success and second.success
+    assert first.expansions == second.expansions
+    np.testing.assert_array_equal(first.path, second.path)
+    np.testing.assert_array_equal(first.directions, second.directions)
+
+
+def test_the_result_does_not_depend_on_machine_load() -> None:
+    """No wall-clock budget (the default): a busy CPU slows the search, never changes it."""
+    sc = _dead_end_corridor()
+    start, goal = [2.0, 6.0, 0.0], [10.3, 6.0, math.pi]
+    cfg = HybridAStarConfig(time_budget_s=None)
+    idle = HybridAStar.from_scenario(sc, cfg).plan(start, goal)
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.05)  # let the busy loop start
+        loaded = [HybridAStar.from_scenario(sc, cfg).plan(start, goal) for _ in range(3)]
+    finally:
+        busy.kill()
+        busy.wait()
+    for res in loaded:
+        assert res.success and res.message == idle.message
+        assert res.expansions == idle.expansions
+        np.testing.assert_array_equal(res.path, idle.path)
+
+
+def test_config_rejects_bad_budgets() -> None:
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="max_expansions"):
+            HybridAStarConfig(max_expansions=bad)  # type: ignore[arg-type]
+    for bad_s in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(ValueError, match="time_budget_s"):
+            HybridAStarConfig(time_budget_s=bad_s)
+    assert HybridAStarConfig().time_budget_s is None
+    assert HybridAStarConfig(max_expansions=np.int64(5)).max_expansions == 5
 
 
 def test_config_rejects_bad_values() -> None:
