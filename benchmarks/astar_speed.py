@@ -7,9 +7,13 @@ the median over ``--runs`` runs of
 * table: the goal's holonomic Dijkstra table (built inside ``plan``, part of its time),
 * plan (cold): ``plan`` on a fresh planner, table included,
 * plan (warm): ``plan`` again on the same planner (the goal's table is cached),
-* total: build + plan (cold), what a one-shot :func:`hybrid_astar` call costs.
+* total: build + plan (cold), what a one-shot :func:`hybrid_astar` call costs,
 
-Target: total <= 100 ms on the paper's open area; unreachable goals fail within the budget.
+beside the work the search did: its node expansions (deterministic: the same in every run),
+the budget it had (``max_expansions``, and ``time_budget_s`` where set) and the plan time per
+expansion.
+
+Target: total <= 100 ms on the paper's open area; unreachable goals fail within their budget.
 """
 
 from __future__ import annotations
@@ -109,9 +113,12 @@ def cases() -> list[Case]:
              np.array([28.3, 15.0, math.pi]), HybridAStarConfig()),
         Case("unreachable: 12 m dead end, forward only", corridor, corridor.footprint,
              pocket_start, pocket_goal, HybridAStarConfig(allow_reverse=False)),
-        Case("unreachable: 30 m dead end, forward only (budget 0.3 s)", big, big.footprint,
+        Case("unreachable: 30 m dead end, forward only (3000 expansions)", big, big.footprint,
              np.array([5.0, 15.0, 0.0]), np.array([28.3, 15.0, math.pi]),
-             HybridAStarConfig(allow_reverse=False, time_budget_s=0.3)),
+             HybridAStarConfig(allow_reverse=False, max_expansions=3000)),
+        Case("unreachable: 30 m dead end, forward only (time budget 0.3 s)", big,
+             big.footprint, np.array([5.0, 15.0, 0.0]), np.array([28.3, 15.0, math.pi]),
+             HybridAStarConfig(allow_reverse=False, max_expansions=1_000_000, time_budget_s=0.3)),
         Case("unreachable: walled-in goal", walled, walled.footprint, np.array([2.0, 2.0, 0.0]),
              np.array([9.0, 9.0, 0.0]), HybridAStarConfig()),
         Case("goal in collision", paper, paper.footprint, paper.start,
@@ -146,20 +153,29 @@ def measure(case: Case, runs: int) -> Row:
     )
 
 
+def _budget(config: HybridAStarConfig) -> str:
+    """The budget of ``config`` as the table shows it."""
+    text = f"{config.max_expansions:,} expansions"
+    if config.time_budget_s is not None:
+        text += f", {config.time_budget_s:g} s"
+    return text
+
+
 def table(rows: list[Row]) -> str:
     """The markdown table of ``rows``."""
     lines = [
         "| case | build ms | table ms | plan ms (cold) | plan ms (warm) | total ms "
-        "| expansions | length m | outcome |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        "| expansions | budget | µs / expansion (warm) | length m | outcome |",
+        "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---|",
     ]
     for r in rows:
         res = r.result
         length = f"{res.length:.2f}" if res.success else "-"
+        per_exp = f"{1e3 * r.warm_ms / res.expansions:.0f}" if res.expansions else "-"
         lines.append(
             f"| {r.case.name} | {r.build_ms:.1f} | {r.table_ms:.1f} | {r.cold_ms:.1f} "
-            f"| {r.warm_ms:.1f} | {r.total_ms:.1f} | {res.expansions} | {length} "
-            f"| {res.message} |"
+            f"| {r.warm_ms:.1f} | {r.total_ms:.1f} | {res.expansions} | {_budget(r.case.config)} "
+            f"| {per_exp} | {length} | {res.message} |"
         )
     return "\n".join(lines)
 
@@ -176,8 +192,11 @@ def main(argv: list[str] | None = None) -> None:
     verdict = "met" if paper.total_ms <= 100.0 else "MISSED"
     print(f"\nopen-area target (build + plan <= 100 ms): {verdict} ({paper.total_ms:.1f} ms)")
     for r in rows:
-        budget_ms = 1e3 * r.case.config.time_budget_s
-        if not r.result.success and r.cold_ms > budget_ms + 50.0:
+        cfg, res = r.case.config, r.result
+        if res.expansions > cfg.max_expansions:
+            print(f"WARNING: {r.case.name} expanded {res.expansions} > {cfg.max_expansions}")
+        if cfg.time_budget_s is not None and r.cold_ms > 1e3 * cfg.time_budget_s + 50.0:
+            budget_ms = 1e3 * cfg.time_budget_s
             print(f"WARNING: {r.case.name} took {r.cold_ms:.0f} ms > budget {budget_ms:.0f} ms")
 
 
