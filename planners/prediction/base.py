@@ -1,10 +1,23 @@
-"""Shared pieces of the trackers: the typed prediction, the Tracker protocol, validation."""
+"""What every tracker shares: the typed prediction, the protocol, the filter base class.
+
+* :class:`ObstaclePrediction` -- the typed container a tracker hands to the planner: the
+  predicted Gaussians ``N(means[k], covs[k])`` of one obstacle centre at steps ``1..N``.
+* :class:`Tracker` -- the protocol the planner and :class:`~planners.prediction.multi.
+  MultiObstacleTracker` rely on (``update``, ``predict``, ``position``, ``position_cov``).
+* :class:`FilterTracker` -- the abstract base of the four ``filterpy``-backed filters. It holds
+  what they share once (``dt``, ``filter``, ``state``, ``covariance``, ``position``,
+  ``position_cov``, and the argument checks of ``update`` / ``predict``); a filter defines
+  only its step (:meth:`FilterTracker._filter_step`) and its prediction
+  (:meth:`FilterTracker._predict_moments`).
+* The validation helpers the modules of this package share (``ValueError`` naming the fix).
+"""
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -163,3 +176,94 @@ class Tracker(Protocol):
     def position_cov(self) -> FloatArray:
         """Current (posterior) centre covariance ``(2, 2)`` (m^2)."""
         ...
+
+
+# --------------------------------------------------------------------------------------------
+# base class of the filters
+# --------------------------------------------------------------------------------------------
+
+
+class FilterTracker(ABC):
+    """Abstract base of the ``filterpy``-backed single-obstacle filters (a :class:`Tracker`).
+
+    It holds what the filters share: the filter step :attr:`dt`, the ``filterpy`` object
+    :attr:`filter`, the posterior :attr:`state`, :attr:`covariance`, :attr:`position` and
+    :attr:`position_cov` read from that object's ``x`` and ``P``, and the public
+    :meth:`update` / :meth:`predict`, which check their arguments and then call the
+    filter-specific :meth:`_filter_step` / :meth:`_predict_moments`.
+
+    A subclass calls ``super().__init__(dt)`` first (``dt`` is checked before the subclass's
+    own arguments), sets :attr:`_filterpy` to its ``filterpy`` filter, and implements the two
+    abstract methods; a subclass missing one cannot be instantiated (``TypeError``).
+
+    Args:
+        dt: filter step (s), > 0.
+    """
+
+    #: The ``filterpy`` filter, set by the subclass's ``__init__``: its ``x`` is the state
+    #: (a column ``(d, 1)`` or flat ``(d,)``, position first) and ``P`` its covariance.
+    _filterpy: Any
+
+    def __init__(self, dt: float) -> None:
+        self._dt = _positive("dt", dt)
+
+    @property
+    def dt(self) -> float:
+        """Filter step (s)."""
+        return self._dt
+
+    @property
+    def filter(self) -> Any:
+        """The underlying ``filterpy`` filter (read it, do not step it)."""
+        return self._filterpy
+
+    @property
+    def state(self) -> FloatArray:
+        """Posterior state (the layout is in the class docstring), a copy."""
+        return np.asarray(self._filterpy.x, dtype=float).reshape(-1).copy()
+
+    @property
+    def covariance(self) -> FloatArray:
+        """Posterior state covariance ``(d, d)``, a copy."""
+        return np.asarray(self._filterpy.P, dtype=float).copy()
+
+    @property
+    def position(self) -> FloatArray:
+        """Posterior centre ``(2,)`` (m), a copy."""
+        return np.asarray(self._filterpy.x, dtype=float).reshape(-1)[:2].copy()
+
+    @property
+    def position_cov(self) -> FloatArray:
+        """Posterior centre covariance ``(2, 2)`` (m^2), a copy."""
+        return np.asarray(self._filterpy.P[:2, :2], dtype=float).copy()
+
+    def update(self, measurement: ArrayLike | None) -> None:
+        """Predict one step ``dt``, then fuse ``measurement`` ``(2,)`` (m) unless it is None.
+
+        Raises:
+            ValueError: if the measurement is not a finite ``(2,)`` array (the filter is left
+                unchanged; pass None for a missing measurement).
+        """
+        self._filter_step(None if measurement is None else _measurement(measurement))
+
+    def predict(self, n: int, dt: float | None = None) -> ObstaclePrediction:
+        """Predict the centre at steps ``1..n`` of ``dt`` s (default :attr:`dt`).
+
+        The filter's state is unchanged.
+
+        Raises:
+            ValueError: if ``n`` is not an int >= 1 or ``dt`` is not a finite number > 0.
+        """
+        n = _steps(n)
+        means, covs = self._predict_moments(n, _step_dt(dt, self._dt))
+        return ObstaclePrediction(means, covs)
+
+    @abstractmethod
+    def _filter_step(self, z: FloatArray | None) -> None:
+        """Predict one step :attr:`dt`, then fuse the checked measurement ``z`` ``(2,)`` (m)
+        unless it is None (missing: predict only)."""
+
+    @abstractmethod
+    def _predict_moments(self, n: int, dt: float) -> tuple[FloatArray, FloatArray]:
+        """``(n, 2)`` means (m) and ``(n, 2, 2)`` covariances (m^2) of the centre at steps
+        ``1..n`` of ``dt`` s (both checked), without changing the filter."""

@@ -1,4 +1,10 @@
-"""The polar (CTRV) motion model shared by the EKF, the UKF and the IMM."""
+"""The polar motion model shared by the EKF, the UKF and the IMM (``docs/math.md`` section 4).
+
+State ``s = (x, y, theta, v, omega)`` (m, m, rad, m/s, rad/s). The CTRV model advances it by
+``s_k = s_{k-1} + [v cos(theta) T, v sin(theta) T, omega T, 0, 0] + w`` per step ``T``; the
+IMM's CV mode keeps the heading and forces ``omega = 0``. :func:`_polar_setup` checks the
+constructor arguments the three polar trackers share.
+"""
 
 from __future__ import annotations
 
@@ -10,16 +16,12 @@ from numpy.typing import ArrayLike
 
 from planners.prediction.base import FloatArray, _finite_scalar, _positive, _vector
 
-# --------------------------------------------------------------------------------------------
-# CTRV model shared by EKF, UKF and IMM
-# --------------------------------------------------------------------------------------------
-
 
 @dataclass(frozen=True)
 class _MotionModel:
     """Polar motion model on ``s = (x, y, theta, v, omega)``.
 
-    ``turn=True`` is CTRV (``MATH.md`` 4): ``theta += omega dt``, ``omega`` constant.
+    ``turn=True`` is CTRV (``docs/math.md`` section 4): ``theta += omega dt``, ``omega`` constant.
     ``turn=False`` is the CV mode of the IMM: heading constant and ``omega`` forced to 0.
     ``q_step`` holds the per-step (``dt``) process-noise variances of the 5 states.
     """
@@ -61,11 +63,25 @@ class _MotionModel:
         return np.diag(self.q_step * (dt / self.dt))
 
 
+#: Measurement matrix of the polar state: the centre ``(x, y)`` is measured.
+_H_POS = np.array([[1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0]])
+
+
+def _hx(x: FloatArray) -> FloatArray:
+    """Measurement function: the centre ``x[:2]`` of a flat ``(5,)`` or column ``(5, 1)`` state."""
+    return np.asarray(x[:2], dtype=float)
+
+
+def _h_jacobian(_x: FloatArray) -> FloatArray:
+    """``dh/ds`` (constant)."""
+    return _H_POS
+
+
 @dataclass(frozen=True)
 class _PolarSetup:
-    """Validated constructor arguments shared by the polar-state trackers."""
+    """Checked constructor arguments shared by the polar-state trackers (``dt`` is checked by
+    :class:`~planners.prediction.base.FilterTracker`)."""
 
-    dt: float
     r: float
     q_step: FloatArray
     x0: FloatArray
@@ -73,7 +89,6 @@ class _PolarSetup:
 
 
 def _polar_setup(
-    dt: float,
     measurement_std: float,
     process_std: float,
     initial_position: ArrayLike,
@@ -87,7 +102,6 @@ def _polar_setup(
     initial_speed_std: float,
     initial_yaw_rate_std: float,
 ) -> _PolarSetup:
-    step = _positive("dt", dt)
     r = _positive("measurement_std", measurement_std)
     qp = _positive("process_std", process_std)
     q_step = np.array(
@@ -118,4 +132,4 @@ def _polar_setup(
             _positive("initial_yaw_rate_std", initial_yaw_rate_std) ** 2,
         ]
     )
-    return _PolarSetup(step, r, q_step, x0, p0)
+    return _PolarSetup(r, q_step, x0, p0)

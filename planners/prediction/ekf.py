@@ -1,33 +1,19 @@
-"""Extended Kalman filter with the CTRV model."""
+"""Extended Kalman filter with the CTRV model (:class:`CTRVEKF`).
+
+Also the ``filterpy`` EKF subclass :class:`_PolarEKF` and the linearised step
+:func:`_ekf_propagate` that the IMM's modes reuse.
+"""
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike
 
-from planners.prediction.base import (
-    FloatArray,
-    ObstaclePrediction,
-    _measurement,
-    _step_dt,
-    _steps,
-    _sym,
-)
-from planners.prediction.ctrv import _MotionModel, _polar_setup
-
-_H_POS = np.array([[1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, 0.0]])
-
-
-def _h_jacobian(_x: FloatArray) -> FloatArray:
-    return _H_POS
-
-
-def _hx_col(x: FloatArray) -> FloatArray:
-    return np.asarray(x[:2], dtype=float)
+from planners.prediction.base import FilterTracker, FloatArray, _sym
+from planners.prediction.ctrv import _h_jacobian, _hx, _MotionModel, _polar_setup
 
 
 class _PolarEKF(ExtendedKalmanFilter):  # type: ignore[misc]
@@ -61,7 +47,7 @@ class _PolarEKF(ExtendedKalmanFilter):  # type: ignore[misc]
 
     def update(self, z: FloatArray | None) -> None:  # type: ignore[override]
         """Fuse a ``(2, 1)`` measurement (linear position measurement)."""
-        super().update(z, HJacobian=_h_jacobian, Hx=_hx_col)
+        super().update(z, HJacobian=_h_jacobian, Hx=_hx)
         self.P = _sym(self.P)
 
     @property
@@ -86,11 +72,11 @@ def _ekf_propagate(
     return model.f(x, dt), _sym(jac @ p @ jac.T + q)
 
 
-class CTRVEKF:
+class CTRVEKF(FilterTracker):
     """Extended Kalman filter (``filterpy.kalman.ExtendedKalmanFilter``) with the CTRV model.
 
-    State ``s = (x, y, theta, v, omega)`` (m, m, rad, m/s, rad/s); per step ``T = dt``
-    (``MATH.md`` 4)::
+    State ``s = (x, y, theta, v, omega)`` (m, m, rad, m/s, rad/s), covariance ``(5, 5)``; per
+    step ``T = dt`` (``docs/math.md`` section 4)::
 
         s_k = s_{k-1} + [v cos(theta) T, v sin(theta) T, omega T, 0, 0] + w,
         w ~ N(0, diag(process_std^2, process_std^2, heading_std^2, speed_std^2,
@@ -130,8 +116,8 @@ class CTRVEKF:
         initial_speed_std: float = 2.0,
         initial_yaw_rate_std: float = 1.0,
     ) -> None:
+        super().__init__(dt)
         cfg = _polar_setup(
-            dt,
             measurement_std,
             process_std,
             initial_position,
@@ -145,58 +131,24 @@ class CTRVEKF:
             initial_speed_std,
             initial_yaw_rate_std,
         )
-        self._dt = cfg.dt
-        self._model = _MotionModel(cfg.dt, cfg.q_step, turn=True)
-        self._ekf = _PolarEKF(self._model, cfg.x0, cfg.p0, cfg.r)
+        self._model = _MotionModel(self._dt, cfg.q_step, turn=True)
+        self._filterpy = _PolarEKF(self._model, cfg.x0, cfg.p0, cfg.r)
 
-    @property
-    def dt(self) -> float:
-        """Filter step (s)."""
-        return self._dt
-
-    @property
-    def filter(self) -> Any:
-        """The underlying ``filterpy`` EKF (read it, do not step it)."""
-        return self._ekf
-
-    @property
-    def state(self) -> FloatArray:
-        """Posterior state ``(x, y, theta, v, omega)``, a copy."""
-        return np.asarray(self._ekf.x[:, 0], dtype=float).copy()
-
-    @property
-    def covariance(self) -> FloatArray:
-        """Posterior state covariance ``(5, 5)``, a copy."""
-        return np.asarray(self._ekf.P, dtype=float).copy()
-
-    @property
-    def position(self) -> FloatArray:
-        """Posterior centre ``(2,)`` (m)."""
-        return np.asarray(self._ekf.x[:2, 0], dtype=float).copy()
-
-    @property
-    def position_cov(self) -> FloatArray:
-        """Posterior centre covariance ``(2, 2)`` (m^2)."""
-        return np.asarray(self._ekf.P[:2, :2], dtype=float).copy()
-
-    def update(self, measurement: ArrayLike | None) -> None:
-        """Predict one step ``dt``, then fuse ``measurement`` ``(2,)`` (m) unless it is None."""
-        z = None if measurement is None else _measurement(measurement)
-        self._ekf.predict()
+    def _filter_step(self, z: FloatArray | None) -> None:
+        """EKF predict with the Jacobian at the prior mean, then update unless ``z`` is None."""
+        self._filterpy.predict()
         if z is not None:
-            self._ekf.update(z.reshape(2, 1))
+            self._filterpy.update(z.reshape(2, 1))
 
-    def predict(self, n: int, dt: float | None = None) -> ObstaclePrediction:
-        """Predict steps ``1..n`` of ``dt`` s with ``P <- F P F^T + Q``; state unchanged."""
-        n = _steps(n)
-        step = _step_dt(dt, self._dt)
-        q = self._model.q(step)
-        x = np.asarray(self._ekf.x[:, 0], dtype=float).copy()
-        p = np.asarray(self._ekf.P, dtype=float).copy()
+    def _predict_moments(self, n: int, dt: float) -> tuple[FloatArray, FloatArray]:
+        """Linearised propagation ``x <- f(x)``, ``P <- F P F^T + Q`` at each predicted mean."""
+        q = self._model.q(dt)
+        x = np.asarray(self._filterpy.x[:, 0], dtype=float).copy()
+        p = np.asarray(self._filterpy.P, dtype=float).copy()
         means = np.empty((n, 2))
         covs = np.empty((n, 2, 2))
         for k in range(n):
-            x, p = _ekf_propagate(self._model, x, p, step, q)
+            x, p = _ekf_propagate(self._model, x, p, dt, q)
             means[k] = x[:2]
             covs[k] = p[:2, :2]
-        return ObstaclePrediction(means, covs)
+        return means, covs

@@ -1,21 +1,16 @@
-"""Interacting multiple model tracker over CV and CTRV modes."""
+"""Interacting multiple model tracker over a CV and a CTRV mode (:class:`IMMTracker`)."""
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from filterpy.kalman import IMMEstimator
 from numpy.typing import ArrayLike
 
-from planners.prediction.base import FloatArray, ObstaclePrediction, _measurement, _step_dt, _steps
+from planners.prediction.base import FilterTracker, FloatArray
 from planners.prediction.ctrv import _MotionModel, _polar_setup
 from planners.prediction.ekf import _ekf_propagate, _PolarEKF
-
-# --------------------------------------------------------------------------------------------
-# IMM
-# --------------------------------------------------------------------------------------------
 
 
 def _mix_stacked(
@@ -39,13 +34,15 @@ def _mixing_weights(mu: FloatArray, trans: FloatArray) -> tuple[FloatArray, Floa
     return cbar, omega
 
 
-class IMMTracker:
+class IMMTracker(FilterTracker):
     """Interacting multiple model (``filterpy.kalman.IMMEstimator``) over CV and CTRV modes.
 
     Both modes are EKFs on the common state ``s = (x, y, theta, v, omega)`` so the IMM can mix
     them: mode 0 ("cv") moves straight at constant speed and forces ``omega = 0`` (its
     ``F`` row for ``omega`` is zero, so its ``omega`` variance is just ``yaw_rate_std^2``);
-    mode 1 ("ctrv") is the model of :class:`CTRVEKF`. Both use the same process noise.
+    mode 1 ("ctrv") is the model of :class:`~planners.prediction.ekf.CTRVEKF`. Both use the
+    same process noise. :attr:`state` ``(5,)``, :attr:`covariance` ``(5, 5)``,
+    :attr:`position` and :attr:`position_cov` are the mixed (moment-matched) posterior.
 
     ``predict(n)`` is the IMM prior ``n`` steps ahead without measurements: at each step the
     mode states are mixed with the Markov transition matrix, propagated per mode
@@ -57,7 +54,7 @@ class IMMTracker:
         transition: ``(2, 2)`` row-stochastic Markov matrix, ``transition[i, j]`` = probability
             of switching from mode ``i`` to mode ``j`` in one step (order: cv, ctrv).
         initial_mode_probabilities: ``(2,)`` prior mode probabilities (cv, ctrv).
-        (others): see :class:`CTRVEKF`.
+        (others): see :class:`~planners.prediction.ekf.CTRVEKF`.
     """
 
     MODES: tuple[str, str] = ("cv", "ctrv")
@@ -81,8 +78,8 @@ class IMMTracker:
         transition: ArrayLike = ((0.95, 0.05), (0.05, 0.95)),
         initial_mode_probabilities: ArrayLike = (0.5, 0.5),
     ) -> None:
+        super().__init__(dt)
         cfg = _polar_setup(
-            dt,
             measurement_std,
             process_std,
             initial_position,
@@ -118,58 +115,26 @@ class IMMTracker:
                 "initial_mode_probabilities must be 2 non-negative numbers with a positive "
                 f"sum, got {mu0.tolist()}"
             )
-        self._dt = cfg.dt
         self._trans = trans
         self._models = (
-            _MotionModel(cfg.dt, cfg.q_step, turn=False),
-            _MotionModel(cfg.dt, cfg.q_step, turn=True),
+            _MotionModel(self._dt, cfg.q_step, turn=False),
+            _MotionModel(self._dt, cfg.q_step, turn=True),
         )
         filters = [_PolarEKF(m, cfg.x0, cfg.p0, cfg.r) for m in self._models]
-        self._imm = IMMEstimator(filters, mu0 / mu0.sum(), trans)
-
-    @property
-    def dt(self) -> float:
-        """Filter step (s)."""
-        return self._dt
-
-    @property
-    def filter(self) -> Any:
-        """The underlying ``filterpy`` IMM estimator (read it, do not step it)."""
-        return self._imm
+        self._filterpy = IMMEstimator(filters, mu0 / mu0.sum(), trans)
 
     @property
     def mode_probabilities(self) -> FloatArray:
         """Posterior mode probabilities ``(2,)`` in the order of :attr:`MODES`."""
-        return np.asarray(self._imm.mu, dtype=float).copy()
+        return np.asarray(self._filterpy.mu, dtype=float).copy()
 
-    @property
-    def state(self) -> FloatArray:
-        """Mixed posterior state ``(x, y, theta, v, omega)``, a copy."""
-        return np.asarray(self._imm.x[:, 0], dtype=float).copy()
-
-    @property
-    def covariance(self) -> FloatArray:
-        """Mixed (moment-matched) posterior covariance ``(5, 5)``, a copy."""
-        return np.asarray(self._imm.P, dtype=float).copy()
-
-    @property
-    def position(self) -> FloatArray:
-        """Mixed posterior centre ``(2,)`` (m)."""
-        return np.asarray(self._imm.x[:2, 0], dtype=float).copy()
-
-    @property
-    def position_cov(self) -> FloatArray:
-        """Mixed posterior centre covariance ``(2, 2)`` (m^2)."""
-        return np.asarray(self._imm.P[:2, :2], dtype=float).copy()
-
-    def update(self, measurement: ArrayLike | None) -> None:
-        """Predict one step ``dt``, then fuse ``measurement`` ``(2,)`` (m) unless it is None.
+    def _filter_step(self, z: FloatArray | None) -> None:
+        """IMM predict, then update unless ``z`` is None.
 
         A missing measurement leaves the mode probabilities at their predicted values
         ``mu M`` (``IMMEstimator.update`` would reuse stale likelihoods).
         """
-        z = None if measurement is None else _measurement(measurement)
-        imm = self._imm
+        imm = self._filterpy
         imm.predict()
         if z is not None:
             imm.update(z.reshape(2, 1))
@@ -186,31 +151,29 @@ class IMMTracker:
         imm.x_post = imm.x.copy()
         imm.P_post = imm.P.copy()
 
-    def predict(self, n: int, dt: float | None = None) -> ObstaclePrediction:
-        """IMM prior at steps ``1..n`` of ``dt`` s (mixture moments); state unchanged."""
-        n = _steps(n)
-        step = _step_dt(dt, self._dt)
+    def _predict_moments(self, n: int, dt: float) -> tuple[FloatArray, FloatArray]:
+        """IMM prior at steps ``1..n`` of ``dt`` s (mixture moments)."""
         # mode switching probability per step of dt: use the matrix power for multiples of dt
         trans = self._trans
-        ratio = step / self._dt
+        ratio = dt / self._dt
         if not math.isclose(ratio, 1.0):
             w, v = np.linalg.eig(trans)
             trans = np.real(v @ np.diag(np.power(w.astype(complex), ratio)) @ np.linalg.inv(v))
             trans = np.clip(trans, 0.0, None)
             trans /= trans.sum(axis=1, keepdims=True)
-        xs = np.array([f.x[:, 0] for f in self._imm.filters], dtype=float)  # (2, 5)
-        ps = np.array([f.P for f in self._imm.filters], dtype=float)  # (2, 5, 5)
-        mu = np.asarray(self._imm.mu, dtype=float).copy()
-        qs = [model.q(step) for model in self._models]
+        xs = np.array([f.x[:, 0] for f in self._filterpy.filters], dtype=float)  # (2, 5)
+        ps = np.array([f.P for f in self._filterpy.filters], dtype=float)  # (2, 5, 5)
+        mu = np.asarray(self._filterpy.mu, dtype=float).copy()
+        qs = [model.q(dt) for model in self._models]
         means = np.empty((n, 2))
         covs = np.empty((n, 2, 2))
         for k in range(n):
             cbar, omega = _mixing_weights(mu, trans)
             x0, p0 = _mix_stacked(xs, ps, omega.T)  # mixed initial condition of each mode
             for j, model in enumerate(self._models):
-                xs[j], ps[j] = _ekf_propagate(model, x0[j], p0[j], step, qs[j])
+                xs[j], ps[j] = _ekf_propagate(model, x0[j], p0[j], dt, qs[j])
             mu = cbar
             x, p = _mix_stacked(xs[:, :2], ps[:, :2, :2], mu[None, :])
             means[k] = x[0]
             covs[k] = p[0]
-        return ObstaclePrediction(means, covs)
+        return means, covs

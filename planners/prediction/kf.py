@@ -1,34 +1,25 @@
-"""Linear constant-velocity Kalman filter."""
+"""Linear constant-velocity Kalman filter, optionally lane-keeping."""
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike
 
 from planners.prediction.base import (
+    FilterTracker,
     FloatArray,
-    ObstaclePrediction,
     _finite_scalar,
-    _measurement,
     _positive,
-    _step_dt,
-    _steps,
     _sym,
     _vector,
 )
 
-# --------------------------------------------------------------------------------------------
-# constant velocity linear KF
-# --------------------------------------------------------------------------------------------
 
-
-class ConstantVelocityKF:
+class ConstantVelocityKF(FilterTracker):
     """Linear constant-velocity Kalman filter (``filterpy.kalman.KalmanFilter``).
 
-    State ``(x, y, vx, vy)`` (m, m, m/s, m/s). Per step ``dt``::
+    State ``(x, y, vx, vy)`` (m, m, m/s, m/s), covariance ``(4, 4)``. Per step ``dt``::
 
         x_{k+1}  = x_k + vx_k dt                           + w_x
         y_{k+1}  = y_k + vy_k dt + beta (y_ref - y_k)      + w_y
@@ -66,7 +57,7 @@ class ConstantVelocityKF:
         lateral_reversion: float = 0.0,
         lateral_reference: float = 0.0,
     ) -> None:
-        self._dt = _positive("dt", dt)
+        super().__init__(dt)
         r = _positive("measurement_std", measurement_std)
         self._q_pos = _positive("process_std", process_std) ** 2
         self._q_vel = _positive("velocity_std", velocity_std, allow_zero=True) ** 2
@@ -86,37 +77,7 @@ class ConstantVelocityKF:
         kf.Q = self._process_cov(self._dt)
         kf.H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
         kf.R = np.eye(2) * r**2
-        self._kf = kf
-
-    @property
-    def dt(self) -> float:
-        """Filter step (s)."""
-        return self._dt
-
-    @property
-    def filter(self) -> Any:
-        """The underlying ``filterpy.kalman.KalmanFilter`` (read it, do not step it)."""
-        return self._kf
-
-    @property
-    def state(self) -> FloatArray:
-        """Posterior state ``(x, y, vx, vy)`` (m, m, m/s, m/s), a copy."""
-        return np.asarray(self._kf.x[:, 0], dtype=float).copy()
-
-    @property
-    def covariance(self) -> FloatArray:
-        """Posterior state covariance ``(4, 4)``, a copy."""
-        return np.asarray(self._kf.P, dtype=float).copy()
-
-    @property
-    def position(self) -> FloatArray:
-        """Posterior centre ``(2,)`` (m)."""
-        return np.asarray(self._kf.x[:2, 0], dtype=float).copy()
-
-    @property
-    def position_cov(self) -> FloatArray:
-        """Posterior centre covariance ``(2, 2)`` (m^2)."""
-        return np.asarray(self._kf.P[:2, :2], dtype=float).copy()
+        self._filterpy = kf
 
     def _transition(self, dt: float) -> tuple[FloatArray, FloatArray]:
         # beta is per filter step; over a step of dt the remaining offset is (1-beta)^(dt/dt0).
@@ -133,25 +94,20 @@ class ConstantVelocityKF:
         s = dt / self._dt
         return np.diag([self._q_pos, self._q_pos, self._q_vel, self._q_vel]) * s
 
-    def update(self, measurement: ArrayLike | None) -> None:
-        """Predict one step ``dt``, then fuse ``measurement`` ``(2,)`` (m) unless it is None."""
-        z = None if measurement is None else _measurement(measurement)
-        self._kf.predict(u=self._u)
+    def _filter_step(self, z: FloatArray | None) -> None:
+        """``filterpy`` predict with ``u = y_ref``, update unless ``z`` is None, symmetrise."""
+        kf = self._filterpy
+        kf.predict(u=self._u)
         if z is not None:
-            self._kf.update(z.reshape(2, 1))
-        self._kf.P = _sym(self._kf.P)
+            kf.update(z.reshape(2, 1))
+        kf.P = _sym(kf.P)
 
-    def predict(self, n: int, dt: float | None = None) -> ObstaclePrediction:
-        """Predict the centre at steps ``1..n`` of ``dt`` s (default ``self.dt``).
-
-        Exact linear propagation ``x <- F x + B u``, ``P <- F P F^T + Q``; state unchanged.
-        """
-        n = _steps(n)
-        step = _step_dt(dt, self._dt)
-        f, b = self._transition(step)
-        q = self._process_cov(step)
-        x = np.asarray(self._kf.x, dtype=float).copy()
-        p = np.asarray(self._kf.P, dtype=float).copy()
+    def _predict_moments(self, n: int, dt: float) -> tuple[FloatArray, FloatArray]:
+        """Exact linear propagation ``x <- F x + B u``, ``P <- F P F^T + Q``."""
+        f, b = self._transition(dt)
+        q = self._process_cov(dt)
+        x = np.asarray(self._filterpy.x, dtype=float).copy()
+        p = np.asarray(self._filterpy.P, dtype=float).copy()
         bu = b @ self._u
         means = np.empty((n, 2))
         covs = np.empty((n, 2, 2))
@@ -160,4 +116,4 @@ class ConstantVelocityKF:
             p = _sym(f @ p @ f.T + q)
             means[k] = x[:2, 0]
             covs[k] = p[:2, :2]
-        return ObstaclePrediction(means, covs)
+        return means, covs

@@ -1,4 +1,9 @@
-"""Unscented Kalman filter with the CTRV model."""
+"""Unscented Kalman filter with the CTRV model (:class:`CTRVUKF`).
+
+The heading is an angle: the state residual wraps it and the sigma-point mean averages it as
+wrapped offsets from the central point. filterpy's per-sigma-point Python loops are
+vectorised (:class:`_PolarUKF`, :func:`_unscented_transform`) with the same results.
+"""
 
 from __future__ import annotations
 
@@ -7,27 +12,11 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from filterpy.kalman import (
-    MerweScaledSigmaPoints,
-    UnscentedKalmanFilter,
-)
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from numpy.typing import ArrayLike
 
-from planners.prediction.base import (
-    FloatArray,
-    ObstaclePrediction,
-    _measurement,
-    _positive,
-    _step_dt,
-    _steps,
-    _sym,
-    _wrap,
-)
-from planners.prediction.ctrv import _MotionModel, _polar_setup
-
-# --------------------------------------------------------------------------------------------
-# UKF
-# --------------------------------------------------------------------------------------------
+from planners.prediction.base import FilterTracker, FloatArray, _positive, _sym, _wrap
+from planners.prediction.ctrv import _hx, _MotionModel, _polar_setup
 
 
 def _residual_x(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -81,10 +70,6 @@ def _psd_sqrt(m: FloatArray) -> FloatArray:
         return np.asarray((v * np.sqrt(np.clip(w, 0.0, None))).T, dtype=float)
 
 
-def _hx_flat(x: FloatArray) -> FloatArray:
-    return np.asarray(x[:2], dtype=float)
-
-
 class _PolarUKF(UnscentedKalmanFilter):  # type: ignore[misc]
     """``filterpy`` UKF whose per-sigma-point Python loops are vectorised.
 
@@ -108,22 +93,23 @@ class _PolarUKF(UnscentedKalmanFilter):  # type: ignore[misc]
         return np.asarray((dx.T * self.Wc) @ dz, dtype=float)
 
 
-class CTRVUKF:
+class CTRVUKF(FilterTracker):
     """Unscented Kalman filter (``filterpy.kalman.UnscentedKalmanFilter``) with CTRV.
 
-    Same state, model, noise and arguments as :class:`CTRVEKF`. Sigma points are
-    ``MerweScaledSigmaPoints(5, alpha=sigma_alpha, beta=2, kappa=0)``; the heading is wrapped
-    in the state residual, averaged as wrapped offsets from the central sigma point (see
-    :func:`_state_mean`), and the posterior heading is kept in ``[-pi, pi)``. Prediction
-    pushes the sigma points through the model at each step (``P <- sum_i Wc_i d_i d_i^T + Q``).
-    filterpy's per-sigma-point loops are vectorised (same results, checked in the tests).
+    Same state, model, noise and arguments as :class:`~planners.prediction.ekf.CTRVEKF`.
+    Sigma points are ``MerweScaledSigmaPoints(5, alpha=sigma_alpha, beta=2, kappa=0)``; the
+    heading is wrapped in the state residual, averaged as wrapped offsets from the central
+    sigma point (see :func:`_state_mean`), and the posterior heading (``state[2]``) is kept in
+    ``[-pi, pi)``. Prediction pushes the sigma points through the model at each step
+    (``P <- sum_i Wc_i d_i d_i^T + Q``). filterpy's per-sigma-point loops are vectorised
+    (same results, checked in the tests).
 
     Args:
         sigma_alpha: sigma-point spread ``alpha`` in ``(0, 1]`` (dimensionless). Heading
             sigma points sit at ``+-alpha sqrt(5) sigma_theta``; keep that below ``pi`` or the
             wrapped residuals fold them over and the heading variance collapses. The default
             0.3 does so for the default initial heading std ``pi`` (``alpha = 1`` does not).
-        (others): see :class:`CTRVEKF`.
+        (others): see :class:`~planners.prediction.ekf.CTRVEKF`.
     """
 
     def __init__(
@@ -144,8 +130,8 @@ class CTRVUKF:
         initial_yaw_rate_std: float = 1.0,
         sigma_alpha: float = 0.3,
     ) -> None:
+        super().__init__(dt)
         cfg = _polar_setup(
-            dt,
             measurement_std,
             process_std,
             initial_position,
@@ -162,16 +148,15 @@ class CTRVUKF:
         alpha = _positive("sigma_alpha", sigma_alpha)
         if alpha > 1.0:
             raise ValueError(f"sigma_alpha must be in (0, 1], got {sigma_alpha!r}")
-        self._dt = cfg.dt
-        self._model = _MotionModel(cfg.dt, cfg.q_step, turn=True)
+        self._model = _MotionModel(self._dt, cfg.q_step, turn=True)
         self._points = MerweScaledSigmaPoints(
             5, alpha=alpha, beta=2.0, kappa=0.0, sqrt_method=_psd_sqrt
         )
         ukf = _PolarUKF(
             dim_x=5,
             dim_z=2,
-            dt=cfg.dt,
-            hx=_hx_flat,
+            dt=self._dt,
+            hx=_hx,
             fx=self._model.f,
             points=self._points,
             sqrt_fn=_psd_sqrt,
@@ -182,44 +167,13 @@ class CTRVUKF:
         x0[2] = float(_wrap(np.array(x0[2])))
         ukf.x = x0
         ukf.P = cfg.p0.copy()
-        ukf.Q = self._model.q(cfg.dt)
+        ukf.Q = self._model.q(self._dt)
         ukf.R = np.eye(2) * cfg.r**2
-        self._ukf = ukf
+        self._filterpy = ukf
 
-    @property
-    def dt(self) -> float:
-        """Filter step (s)."""
-        return self._dt
-
-    @property
-    def filter(self) -> Any:
-        """The underlying ``filterpy`` UKF (read it, do not step it)."""
-        return self._ukf
-
-    @property
-    def state(self) -> FloatArray:
-        """Posterior state ``(x, y, theta, v, omega)``, heading in ``[-pi, pi)``, a copy."""
-        return np.asarray(self._ukf.x, dtype=float).copy()
-
-    @property
-    def covariance(self) -> FloatArray:
-        """Posterior state covariance ``(5, 5)``, a copy."""
-        return np.asarray(self._ukf.P, dtype=float).copy()
-
-    @property
-    def position(self) -> FloatArray:
-        """Posterior centre ``(2,)`` (m)."""
-        return np.asarray(self._ukf.x[:2], dtype=float).copy()
-
-    @property
-    def position_cov(self) -> FloatArray:
-        """Posterior centre covariance ``(2, 2)`` (m^2)."""
-        return np.asarray(self._ukf.P[:2, :2], dtype=float).copy()
-
-    def update(self, measurement: ArrayLike | None) -> None:
-        """Predict one step ``dt``, then fuse ``measurement`` ``(2,)`` (m) unless it is None."""
-        z = None if measurement is None else _measurement(measurement)
-        ukf = self._ukf
+    def _filter_step(self, z: FloatArray | None) -> None:
+        """UKF predict, update unless ``z`` is None; heading wrapped, covariance symmetrised."""
+        ukf = self._filterpy
         ukf.predict(UT=_unscented_transform)
         if z is not None:
             ukf.update(z)
@@ -227,20 +181,18 @@ class CTRVUKF:
         ukf.x[2] = float(_wrap(np.array(ukf.x[2])))
         ukf.P = _sym(np.asarray(ukf.P, dtype=float))
 
-    def predict(self, n: int, dt: float | None = None) -> ObstaclePrediction:
-        """Predict steps ``1..n`` of ``dt`` s by the unscented transform; state unchanged."""
-        n = _steps(n)
-        step = _step_dt(dt, self._dt)
-        q = self._model.q(step)
+    def _predict_moments(self, n: int, dt: float) -> tuple[FloatArray, FloatArray]:
+        """Sigma points through the model at each step, ``P <- sum_i Wc_i d_i d_i^T + Q``."""
+        q = self._model.q(dt)
         wm = np.asarray(self._points.Wm, dtype=float)
         wc = np.asarray(self._points.Wc, dtype=float)
-        x = np.asarray(self._ukf.x, dtype=float).copy()
-        p = np.asarray(self._ukf.P, dtype=float).copy()
+        x = np.asarray(self._filterpy.x, dtype=float).copy()
+        p = np.asarray(self._filterpy.P, dtype=float).copy()
         means = np.empty((n, 2))
         covs = np.empty((n, 2, 2))
         for k in range(n):
-            sig = self._model.f(self._points.sigma_points(x, p), step)
+            sig = self._model.f(self._points.sigma_points(x, p), dt)
             x, p = _unscented_transform(sig, wm, wc, q, _state_mean, _residual_x)
             means[k] = x[:2]
             covs[k] = p[:2, :2]
-        return ObstaclePrediction(means, covs)
+        return means, covs
