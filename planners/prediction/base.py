@@ -88,11 +88,6 @@ def _sym(m: FloatArray) -> FloatArray:
     return 0.5 * (m + m.T)
 
 
-def _wrap(angle: FloatArray) -> FloatArray:
-    """Wrap angles (rad) to ``[-pi, pi)``."""
-    return np.asarray((angle + np.pi) % (2.0 * np.pi) - np.pi, dtype=float)
-
-
 # --------------------------------------------------------------------------------------------
 # typed container
 # --------------------------------------------------------------------------------------------

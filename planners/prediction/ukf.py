@@ -15,14 +15,15 @@ import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from numpy.typing import ArrayLike
 
-from planners.prediction.base import FilterTracker, FloatArray, _positive, _sym, _wrap
+from planners.prediction.base import FilterTracker, FloatArray, _positive, _sym
 from planners.prediction.ctrv import _hx, _MotionModel, _polar_setup
+from raltper_gym.geometry import wrap_angle
 
 
 def _residual_x(a: FloatArray, b: FloatArray) -> FloatArray:
     """State difference ``a - b`` with the heading difference wrapped (vectorised)."""
     d = np.subtract(a, b)
-    d[..., 2] = _wrap(d[..., 2])
+    d[..., 2] = wrap_angle(d[..., 2])
     return d
 
 
@@ -36,7 +37,7 @@ def _state_mean(sigmas: FloatArray, wm: FloatArray) -> FloatArray:
     """
     x = np.asarray(wm @ sigmas, dtype=float)
     ref = float(sigmas[0, 2])
-    x[2] = float(_wrap(np.asarray(ref + wm @ _wrap(sigmas[:, 2] - ref))))
+    x[2] = wrap_angle(ref + float(wm @ wrap_angle(sigmas[:, 2] - ref)))
     return x
 
 
@@ -164,7 +165,7 @@ class CTRVUKF(FilterTracker):
             residual_x=_residual_x,
         )
         x0 = cfg.x0.copy()
-        x0[2] = float(_wrap(np.array(x0[2])))
+        x0[2] = wrap_angle(float(x0[2]))
         ukf.x = x0
         ukf.P = cfg.p0.copy()
         ukf.Q = self._model.q(self._dt)
@@ -178,7 +179,7 @@ class CTRVUKF(FilterTracker):
         if z is not None:
             ukf.update(z)
         ukf.x = np.asarray(ukf.x, dtype=float)
-        ukf.x[2] = float(_wrap(np.array(ukf.x[2])))
+        ukf.x[2] = wrap_angle(float(ukf.x[2]))
         ukf.P = _sym(np.asarray(ukf.P, dtype=float))
 
     def _predict_moments(self, n: int, dt: float) -> tuple[FloatArray, FloatArray]:
