@@ -1,4 +1,8 @@
-"""Build trackers by kind."""
+"""Build a tracker by kind: :func:`make_tracker` and the :class:`TrackerConfig` factory.
+
+The option sets list the keyword options each kind accepts, so that an unknown option raises
+a ``ValueError`` naming the valid ones instead of a ``TypeError`` deep in a constructor.
+"""
 
 from __future__ import annotations
 
@@ -15,10 +19,6 @@ from planners.prediction.kf import ConstantVelocityKF
 from planners.prediction.ukf import CTRVUKF
 
 TrackerKind = Literal["kf", "ekf", "ukf", "imm"]
-
-# --------------------------------------------------------------------------------------------
-# factory
-# --------------------------------------------------------------------------------------------
 
 _KF_OPTIONS = frozenset(
     {
