@@ -1,0 +1,129 @@
+"""Tests for ``planners.prediction.multi``: association, births, deaths, slots."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners.prediction import MultiObstacleTracker, TrackerConfig
+from tests.planners.prediction.simulation import (
+    HORIZON,
+    MEAS_STD,
+    PROCESS_STD,
+    FloatArray,
+    T,
+)
+
+KF_CONFIG = TrackerConfig(kind="kf", dt=T, measurement_std=MEAS_STD, process_std=PROCESS_STD)
+
+
+def walkers(
+    rng: np.random.Generator, starts: FloatArray, velocities: FloatArray, steps: int
+) -> tuple[FloatArray, FloatArray]:
+    """``(steps + 1, M, 2)`` true centres of M constant-velocity walkers, and measurements."""
+    t = np.arange(steps + 1)[:, None, None] * T
+    truth = starts[None] + velocities[None] * t
+    truth = truth + np.cumsum(rng.normal(0.0, PROCESS_STD, truth.shape), axis=0)
+    return truth, truth + rng.normal(0.0, MEAS_STD, truth.shape)
+
+
+def test_multi_tracker_crossing_walkers_with_ids() -> None:
+    # A walks +x, B walks +y; their paths cross at (5, 0) at t = 5 s
+    truth, meas = walkers(
+        np.random.default_rng(0),
+        np.array([[0.0, 0.0], [5.0, -5.0]]),
+        np.array([[1.0, 0.0], [0.0, 1.0]]),
+        100,
+    )
+    mot = MultiObstacleTracker(KF_CONFIG)
+    ids = np.array([7, 3])
+    for k in range(meas.shape[0]):
+        order = np.random.default_rng(k).permutation(2)  # row order must not matter
+        mot.update(meas[k][order], ids=ids[order])
+    tracks = mot.tracks
+    assert sorted(tracks) == [3, 7]
+    np.testing.assert_allclose(tracks[7].tracker.position, truth[-1, 0], atol=0.3)
+    np.testing.assert_allclose(tracks[3].tracker.position, truth[-1, 1], atol=0.3)
+    preds = mot.predict(HORIZON)
+    assert [tid for tid, _ in preds] == [3, 7]
+    assert all(p.means.shape == (HORIZON, 2) for _, p in preds)
+
+
+def test_multi_tracker_nearest_neighbour_keeps_separated_tracks_apart() -> None:
+    truth, meas = walkers(
+        np.random.default_rng(1),
+        np.array([[0.0, 0.0], [0.0, 3.0]]),
+        np.array([[1.0, 0.0], [1.0, 0.0]]),
+        80,
+    )
+    mot = MultiObstacleTracker(KF_CONFIG, gate=1.0)
+    mot.update(meas[0])
+    first = {tid: t.tracker.position[1] for tid, t in mot.tracks.items()}
+    assert len(first) == 2
+    lower = min(first, key=first.__getitem__)
+    upper = max(first, key=first.__getitem__)
+    rng = np.random.default_rng(9)
+    for k in range(1, meas.shape[0]):
+        mot.update(meas[k][rng.permutation(2)])
+        assert sorted(mot.tracks) == sorted(first)  # no births, no deaths, no swaps of ids
+    np.testing.assert_allclose(mot.tracks[lower].tracker.position, truth[-1, 0], atol=0.3)
+    np.testing.assert_allclose(mot.tracks[upper].tracker.position, truth[-1, 1], atol=0.3)
+
+
+def test_multi_tracker_birth_and_death() -> None:
+    max_missed = 3
+    mot = MultiObstacleTracker(KF_CONFIG, gate=1.0, max_missed=max_missed)
+    for k in range(10):
+        mot.update(np.array([[0.1 * k, 0.0]]))
+    assert list(mot.tracks) == [0]
+    assert mot.tracks[0].hits == 10
+    # a far measurement is a birth; the first walker goes missing
+    traces = []
+    for k in range(max_missed):
+        mot.update(np.array([[10.0, 10.0 + 0.1 * k]]))
+        if k < max_missed - 1:
+            assert sorted(mot.tracks) == [0, 1]
+            assert mot.tracks[0].missed == k + 1
+            traces.append(np.trace(mot.tracks[0].tracker.position_cov))
+    assert np.all(np.diff(traces) > 0.0)
+    assert sorted(mot.tracks) == [1]  # died at its max_missed-th consecutive miss
+    # an all-missing step (mask) only predicts
+    mot.update(np.zeros((1, 2)), mask=np.array([False]))
+    assert mot.tracks[1].missed == 1
+    mot.reset()
+    assert len(mot) == 0
+    mot.update(np.array([[0.0, 0.0]]))
+    assert list(mot.tracks) == [0]
+
+
+def test_multi_tracker_by_index_slots_with_mask() -> None:
+    mot = MultiObstacleTracker(KF_CONFIG, by_index=True, max_missed=2)
+    z = np.array([[0.0, 0.0], [np.nan, np.nan], [4.0, 0.0]])
+    mask = np.array([True, False, True])
+    mot.update(z, mask=mask)
+    assert sorted(mot.tracks) == [0, 2]
+    # slot 0 and slot 2 swap places: by index they keep their ids regardless of distance
+    mot.update(np.array([[4.0, 0.0], [1.0, 1.0], [0.0, 0.0]]))
+    assert sorted(mot.tracks) == [0, 1, 2]
+    assert mot.tracks[0].hits == 2
+    assert mot.tracks[1].hits == 1
+
+
+def test_multi_tracker_input_validation() -> None:
+    mot = MultiObstacleTracker(KF_CONFIG)
+    with pytest.raises(ValueError, match="shape"):
+        mot.update(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="mask"):
+        mot.update(np.zeros((2, 2)), mask=np.array([1, 0]))
+    with pytest.raises(ValueError, match="mask"):
+        mot.update(np.array([[0.0, np.nan]]))
+    with pytest.raises(ValueError, match="unique"):
+        mot.update(np.zeros((2, 2)), ids=np.array([1, 1]))
+    with pytest.raises(ValueError, match="ids"):
+        mot.update(np.zeros((2, 2)), ids=np.array([0.5, 1.0]))
+    with pytest.raises(ValueError, match="gate"):
+        MultiObstacleTracker(KF_CONFIG, gate=0.0)
+    with pytest.raises(ValueError, match="max_missed"):
+        MultiObstacleTracker(KF_CONFIG, max_missed=0)
+    mot.update(np.empty((0, 2)))
+    assert len(mot) == 0
