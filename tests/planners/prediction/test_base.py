@@ -4,6 +4,7 @@ class, and ``ObstaclePrediction``."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -19,6 +20,7 @@ from planners.prediction import (
     TrackerKind,
     make_tracker,
 )
+from planners.prediction.base import FilterTracker
 from tests.planners.prediction.simulation import (
     ALL_KINDS,
     MEAS_STD,
@@ -150,3 +152,81 @@ def test_obstacle_prediction_validates_and_freezes() -> None:
         ObstaclePrediction(np.zeros((1, 2)), np.array([[[1.0, 0.5], [0.0, 1.0]]]))
     with pytest.raises(ValueError, match="semi-definite"):
         ObstaclePrediction(np.zeros((1, 2)), np.array([[[1.0, 2.0], [2.0, 1.0]]]))
+
+
+# --------------------------------------------------------------------------------------------
+# FilterTracker, the filters' abstract base class
+# --------------------------------------------------------------------------------------------
+
+
+class _StillFilter(FilterTracker):
+    """A minimal complete filter: the state never moves, the covariance grows by 1 a step."""
+
+    def __init__(self, dt: float) -> None:
+        super().__init__(dt)
+        self._filterpy = SimpleNamespace(x=np.array([[1.0], [2.0], [3.0]]), P=np.eye(3))
+        self.fused: list[FloatArray | None] = []
+
+    def _filter_step(self, z: FloatArray | None) -> None:
+        self.fused.append(z)
+        self._filterpy.P = self._filterpy.P + np.eye(3)
+
+    def _predict_moments(self, n: int, dt: float) -> tuple[FloatArray, FloatArray]:
+        means = np.tile(self._filterpy.x[:2, 0], (n, 1))
+        covs = np.array([self._filterpy.P[:2, :2] + (k + 1) * dt * np.eye(2) for k in range(n)])
+        return means, covs
+
+
+@pytest.mark.parametrize("cls", [ConstantVelocityKF, CTRVEKF, CTRVUKF, IMMTracker])
+def test_every_filter_derives_from_the_base(cls: type) -> None:
+    assert issubclass(cls, FilterTracker)
+
+
+def test_base_class_cannot_be_instantiated() -> None:
+    with pytest.raises(TypeError, match="abstract"):
+        FilterTracker(T)  # type: ignore[abstract]
+
+
+@pytest.mark.parametrize("missing", ["_filter_step", "_predict_moments"])
+def test_filter_missing_an_abstract_method_cannot_be_instantiated(missing: str) -> None:
+    methods = {
+        name: getattr(_StillFilter, name)
+        for name in ("__init__", "_filter_step", "_predict_moments")
+        if name != missing
+    }
+    incomplete = type("Incomplete", (FilterTracker,), methods)
+    with pytest.raises(TypeError, match=missing):
+        incomplete(T)
+
+
+def test_base_class_shares_properties_and_argument_checks() -> None:
+    f = _StillFilter(T)
+    assert isinstance(f, Tracker)
+    assert f.dt == T
+    assert f.filter is f._filterpy
+    np.testing.assert_array_equal(f.state, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(f.position, [1.0, 2.0])
+    np.testing.assert_array_equal(f.covariance, np.eye(3))
+    np.testing.assert_array_equal(f.position_cov, np.eye(2))
+    f.state[0] = f.position[0] = f.covariance[0, 0] = f.position_cov[0, 0] = 9.0  # copies
+    np.testing.assert_array_equal(f.filter.x[:, 0], [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(f.filter.P, np.eye(3))
+    # update checks the measurement before the filter step sees it; None passes through
+    f.update([0.5, 0.25])
+    f.update(None)
+    with pytest.raises(ValueError, match="measurement"):
+        f.update([np.nan, 0.0])
+    assert len(f.fused) == 2
+    np.testing.assert_array_equal(f.fused[0], [0.5, 0.25])
+    assert f.fused[1] is None
+    # predict checks n and dt, defaults dt to the filter's, and returns the typed container
+    pred = f.predict(3)
+    assert isinstance(pred, ObstaclePrediction)
+    np.testing.assert_allclose(pred.covs[:, 0, 0], 3.0 + T * np.arange(1, 4))
+    np.testing.assert_allclose(f.predict(2, dt=0.5).covs[:, 0, 0], 3.0 + 0.5 * np.arange(1, 3))
+    with pytest.raises(ValueError, match="n"):
+        f.predict(0)
+    with pytest.raises(ValueError, match="dt"):
+        f.predict(2, dt=-1.0)
+    with pytest.raises(ValueError, match="dt"):
+        _StillFilter(0.0)

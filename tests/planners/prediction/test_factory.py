@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,7 @@ from planners.prediction import (
     IMMTracker,
     TrackerConfig,
     TrackerKind,
+    factory,
     make_tracker,
 )
 from tests.planners.prediction.simulation import (
@@ -40,3 +43,18 @@ def test_make_tracker_and_config() -> None:
     assert isinstance(cfg([0.0, 1.0]), CTRVUKF)
     with pytest.raises(ValueError, match="valid options"):
         TrackerConfig(kind="kf", options={"sigma_alpha": 0.5})
+
+
+@pytest.mark.parametrize(
+    ("kind", "cls"),
+    [("kf", ConstantVelocityKF), ("ekf", CTRVEKF), ("ukf", CTRVUKF), ("imm", IMMTracker)],
+)
+def test_option_sets_are_the_keyword_options_of_each_class(kind: str, cls: type) -> None:
+    """The factory's option sets and the constructors' keyword-only arguments agree."""
+    keyword_only = {
+        name
+        for name, p in inspect.signature(cls).parameters.items()
+        if p.kind is inspect.Parameter.KEYWORD_ONLY
+    }
+    assert factory._OPTIONS[kind] == keyword_only
+    assert factory._CLASSES[kind] is cls
