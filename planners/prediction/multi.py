@@ -11,10 +11,6 @@ from scipy.optimize import linear_sum_assignment
 
 from planners.prediction.base import FloatArray, ObstaclePrediction, Tracker, _positive, _steps
 
-# --------------------------------------------------------------------------------------------
-# multiple obstacles
-# --------------------------------------------------------------------------------------------
-
 
 @dataclass
 class Track:
@@ -50,7 +46,7 @@ class MultiObstacleTracker:
 
     A measurement left unassociated starts a new track (``factory(measurement)``). A track
     without a measurement is predicted only (``update(None)``); it is removed at the update
-    that brings its consecutive misses to ``max_missed``.
+    that brings its consecutive misses to ``max_missed``, or at once by :meth:`drop`.
 
     Args:
         factory: builds a tracker from a first measured centre ``(2,)`` (m), e.g. a
@@ -89,6 +85,20 @@ class MultiObstacleTracker:
         """Forget every track and restart automatic ids at 0."""
         self._tracks = {}
         self._next_id = 0
+
+    def drop(self, track_id: int) -> None:
+        """Remove the track ``track_id`` if there is one; no error if there is none.
+
+        Use it to restart a track, e.g. when the obstacle in a slot changed: the next valid
+        measurement with that id (or slot index) is a birth with a fresh tracker. Automatic
+        ids are not reused.
+
+        Raises:
+            ValueError: if ``track_id`` is not an int.
+        """
+        if isinstance(track_id, bool) or not isinstance(track_id, (int, np.integer)):
+            raise ValueError(f"track_id must be an int, got {track_id!r}")
+        self._tracks.pop(int(track_id), None)
 
     @property
     def tracks(self) -> dict[int, Track]:

@@ -127,3 +127,37 @@ def test_multi_tracker_input_validation() -> None:
         MultiObstacleTracker(KF_CONFIG, max_missed=0)
     mot.update(np.empty((0, 2)))
     assert len(mot) == 0
+
+
+def test_multi_tracker_drop_restarts_a_track() -> None:
+    mot = MultiObstacleTracker(KF_CONFIG, by_index=True)
+    for k in range(5):
+        mot.update(np.array([[0.1 * k, 0.0], [5.0, 0.1 * k]]))
+    assert sorted(mot.tracks) == [0, 1]
+    assert mot.tracks[0].hits == 5
+    old = mot.tracks[0].tracker
+    mot.drop(0)
+    assert sorted(mot.tracks) == [1]  # the other track is untouched
+    assert mot.tracks[1].hits == 5
+    mot.drop(0)  # absent: no error
+    mot.drop(np.int64(42))
+    assert sorted(mot.tracks) == [1]
+    # the next measurement in that slot is a birth with a fresh tracker at the new position
+    mot.update(np.array([[-3.0, 2.0], [5.0, 0.5]]))
+    assert sorted(mot.tracks) == [0, 1]
+    assert mot.tracks[0].tracker is not old
+    assert (mot.tracks[0].hits, mot.tracks[0].missed) == (1, 0)
+    np.testing.assert_array_equal(mot.tracks[0].tracker.position, [-3.0, 2.0])
+    assert mot.tracks[1].hits == 6
+    for bad in (1.0, "0", True, None):
+        with pytest.raises(ValueError, match="track_id"):
+            mot.drop(bad)  # type: ignore[arg-type]
+
+
+def test_multi_tracker_drop_keeps_automatic_ids_increasing() -> None:
+    mot = MultiObstacleTracker(KF_CONFIG, gate=1.0)
+    mot.update(np.array([[0.0, 0.0], [5.0, 5.0]]))
+    assert sorted(mot.tracks) == [0, 1]
+    mot.drop(1)
+    mot.update(np.array([[0.0, 0.0], [5.0, 5.0]]))
+    assert sorted(mot.tracks) == [0, 2]  # a new automatic id, not the dropped one
