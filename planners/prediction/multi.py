@@ -1,4 +1,4 @@
-"""Many obstacles: one tracker per obstacle, association, births and deaths."""
+"""Many obstacles: one tracker per obstacle, with association, births, deaths and dropouts."""
 
 from __future__ import annotations
 
@@ -20,7 +20,8 @@ class Track:
         track_id: the track's id (the given id / slot index, or an automatic counter).
         tracker: its single-obstacle tracker.
         hits: number of measurements fused, including the one it was born from.
-        missed: consecutive updates without a measurement.
+        missed: consecutive updates without a measurement (masked out, not associated, or a
+            sensor dropout).
     """
 
     track_id: int
@@ -33,7 +34,7 @@ _FAR = 1e12
 
 
 class MultiObstacleTracker:
-    """One :class:`Tracker` per obstacle, with association, births and deaths.
+    """One :class:`Tracker` per obstacle, with association, births, deaths and dropouts.
 
     Association per :meth:`update`:
 
@@ -47,6 +48,11 @@ class MultiObstacleTracker:
     A measurement left unassociated starts a new track (``factory(measurement)``). A track
     without a measurement is predicted only (``update(None)``); it is removed at the update
     that brings its consecutive misses to ``max_missed``, or at once by :meth:`drop`.
+
+    Sensor dropouts: a row marked valid by ``mask`` whose centre is not finite (NaN or inf in
+    either coordinate) means "not observed this step". It is treated like a masked-out row --
+    its track, if any, is predicted only and counts a miss; it is not associated and never
+    starts a track -- and it is counted in :attr:`last_dropouts`.
 
     Args:
         factory: builds a tracker from a first measured centre ``(2,)`` (m), e.g. a
@@ -80,11 +86,13 @@ class MultiObstacleTracker:
         self._factory_takes_id = bool(factory_takes_id)
         self._tracks: dict[int, Track] = {}
         self._next_id = 0
+        self._last_dropouts = 0
 
     def reset(self) -> None:
-        """Forget every track and restart automatic ids at 0."""
+        """Forget every track, restart automatic ids at 0 and set :attr:`last_dropouts` to 0."""
         self._tracks = {}
         self._next_id = 0
+        self._last_dropouts = 0
 
     def drop(self, track_id: int) -> None:
         """Remove the track ``track_id`` if there is one; no error if there is none.
@@ -99,6 +107,12 @@ class MultiObstacleTracker:
         if isinstance(track_id, bool) or not isinstance(track_id, (int, np.integer)):
             raise ValueError(f"track_id must be an int, got {track_id!r}")
         self._tracks.pop(int(track_id), None)
+
+    @property
+    def last_dropouts(self) -> int:
+        """Number of sensor dropouts in the last :meth:`update`: rows marked valid by ``mask``
+        whose centre was not finite (0 before the first update and after :meth:`reset`)."""
+        return self._last_dropouts
 
     @property
     def tracks(self) -> dict[int, Track]:
@@ -118,12 +132,21 @@ class MultiObstacleTracker:
 
         Args:
             measurements: ``(K, 2)`` measured centres (m); rows with ``mask`` False are
-                ignored (they may hold padding or NaN).
+                ignored (they may hold padding or NaN). A row with ``mask`` True and a NaN or
+                inf is a sensor dropout: not observed this step (see the class docstring),
+                counted in :attr:`last_dropouts`.
             mask: ``(K,)`` bool, True where the row is a real measurement (default: all).
-            ids: ``(K,)`` int obstacle ids for association by id (unique among valid rows).
+            ids: ``(K,)`` int obstacle ids for association by id (unique among valid rows,
+                dropouts included).
+
+        Raises:
+            ValueError: for a wrong shape or dtype of ``measurements``, ``mask`` or ``ids``,
+                or repeated ids; the tracks are then left unchanged.
         """
         z, valid, id_arr = self._check_inputs(measurements, mask, ids)
-        rows = np.flatnonzero(valid)
+        dropout = valid & ~np.all(np.isfinite(z), axis=1)
+        rows = np.flatnonzero(valid & ~dropout)
+        self._last_dropouts = int(np.count_nonzero(dropout))
         assigned: dict[int, int] = {}  # track id -> row
         births: list[tuple[int | None, int]] = []  # (id or None for automatic, row)
         if id_arr is not None:
@@ -180,10 +203,6 @@ class MultiObstacleTracker:
                     f"{m.shape}; use np.asarray(mask, dtype=bool)"
                 )
             valid = m.copy()
-        if not np.all(np.isfinite(z[valid])):
-            raise ValueError(
-                "measurements contain NaN or inf in rows marked valid; set those rows False in mask"
-            )
         id_arr: NDArray[np.int64] | None = None
         if ids is not None:
             a = np.asarray(ids)

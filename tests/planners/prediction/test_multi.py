@@ -115,8 +115,8 @@ def test_multi_tracker_input_validation() -> None:
         mot.update(np.zeros((3, 3)))
     with pytest.raises(ValueError, match="mask"):
         mot.update(np.zeros((2, 2)), mask=np.array([1, 0]))
-    with pytest.raises(ValueError, match="mask"):
-        mot.update(np.array([[0.0, np.nan]]))
+    mot.update(np.array([[0.0, np.nan]]))  # a sensor dropout, not an error (no birth)
+    assert mot.last_dropouts == 1
     with pytest.raises(ValueError, match="unique"):
         mot.update(np.zeros((2, 2)), ids=np.array([1, 1]))
     with pytest.raises(ValueError, match="ids"):
@@ -161,3 +161,103 @@ def test_multi_tracker_drop_keeps_automatic_ids_increasing() -> None:
     mot.drop(1)
     mot.update(np.array([[0.0, 0.0], [5.0, 5.0]]))
     assert sorted(mot.tracks) == [0, 2]  # a new automatic id, not the dropped one
+
+
+# --------------------------------------------------------------------------------------------
+# sensor dropouts: NaN / inf in a row that the mask marks valid
+# --------------------------------------------------------------------------------------------
+
+
+def test_multi_tracker_dropout_predicts_the_track_only() -> None:
+    rng = np.random.default_rng(3)
+    mot = MultiObstacleTracker(KF_CONFIG, by_index=True)
+    assert mot.last_dropouts == 0
+    meas = np.array([[0.0, 0.0], [3.0, 0.0], [6.0, 0.0]]) + rng.normal(0.0, MEAS_STD, (8, 3, 2))
+    reference = KF_CONFIG(meas[0, 1])  # slot 1's tracker, stepped by hand
+    for k in range(8):
+        z = meas[k].copy()
+        if k in (4, 5):
+            z[1] = [np.nan, np.nan] if k == 4 else [2.9, np.inf]
+        mot.update(z)
+        if k > 0:
+            reference.update(None if k in (4, 5) else z[1])
+        assert mot.last_dropouts == (1 if k in (4, 5) else 0)
+        track = mot.tracks[1]
+        np.testing.assert_array_equal(track.tracker.position, reference.position)
+        np.testing.assert_array_equal(track.tracker.position_cov, reference.position_cov)
+        if k == 5:
+            assert (track.hits, track.missed) == (4, 2)  # two dropouts: two misses, no fusion
+    assert (mot.tracks[1].hits, mot.tracks[1].missed) == (6, 0)
+    assert [mot.tracks[i].hits for i in (0, 2)] == [8, 8]  # the other slots fused every step
+
+
+@pytest.mark.parametrize("association", ["ids", "by_index", "nearest"])
+def test_multi_tracker_dropout_equals_a_masked_out_row(association: str) -> None:
+    """A dropout leaves every track exactly as if its row had been masked out."""
+    rng = np.random.default_rng(4)
+    kw = {"by_index": association == "by_index", "gate": 1.0, "max_missed": 3}
+    with_nan, masked = MultiObstacleTracker(KF_CONFIG, **kw), MultiObstacleTracker(KF_CONFIG, **kw)
+    ids = np.array([10, 11, 12, 13]) if association == "ids" else None
+    _, meas = walkers(
+        rng, np.array([[0.0, 0.0], [0.0, 3.0], [5.0, 0.0], [5.0, 3.0]]), np.ones((4, 2)), 40
+    )
+    dropouts = 0
+    for k in range(meas.shape[0]):
+        seen = rng.random(4) > 0.2
+        dropout = ~seen & (rng.random(4) > 0.5)  # some misses are dropouts, some masked out
+        z = meas[k].copy()
+        z[dropout] = np.nan
+        with_nan.update(z, mask=seen | dropout, ids=ids)
+        masked.update(np.where(seen[:, None], meas[k], 0.0), mask=seen, ids=ids)
+        assert with_nan.last_dropouts == int(dropout.sum())
+        dropouts += with_nan.last_dropouts
+        assert masked.last_dropouts == 0
+        a, b = with_nan.tracks, masked.tracks
+        assert list(a) == list(b)
+        for tid in a:
+            assert (a[tid].hits, a[tid].missed) == (b[tid].hits, b[tid].missed)
+            np.testing.assert_array_equal(a[tid].tracker.position, b[tid].tracker.position)
+            np.testing.assert_array_equal(a[tid].tracker.position_cov, b[tid].tracker.position_cov)
+    assert len(with_nan) > 0
+    assert dropouts > 0
+
+
+def test_multi_tracker_dropout_never_starts_a_track() -> None:
+    for kw in ({"by_index": True}, {}):
+        mot = MultiObstacleTracker(KF_CONFIG, **kw)
+        mot.update(np.array([[np.nan, np.nan], [1.0, np.nan], [-np.inf, 0.0]]))
+        assert len(mot) == 0
+        assert mot.last_dropouts == 3
+    mot = MultiObstacleTracker(KF_CONFIG)
+    mot.update(np.array([[np.nan, 0.0], [1.0, 1.0]]), ids=np.array([4, 5]))
+    assert list(mot.tracks) == [5]
+    assert mot.last_dropouts == 1
+
+
+def test_multi_tracker_dropouts_count_as_misses_until_death() -> None:
+    mot = MultiObstacleTracker(KF_CONFIG, by_index=True, max_missed=2)
+    mot.update(np.array([[0.0, 0.0]]))
+    mot.update(np.array([[np.nan, np.nan]]))
+    assert mot.tracks[0].missed == 1
+    mot.update(np.array([[np.nan, np.nan]]))
+    assert len(mot) == 0  # died at its max_missed-th consecutive miss
+    mot.update(np.array([[1.0, 1.0]]))
+    assert mot.tracks[0].hits == 1  # reborn from the next finite measurement
+
+
+def test_multi_tracker_dropout_counting() -> None:
+    mot = MultiObstacleTracker(KF_CONFIG, by_index=True)
+    z = np.array([[0.0, 0.0], [np.nan, np.nan], [np.nan, 1.0], [2.0, 2.0]])
+    mot.update(z, mask=np.array([True, False, True, True]))
+    assert mot.last_dropouts == 1  # NaN where the mask is False is ignored as before
+    assert sorted(mot.tracks) == [0, 3]
+    mot.update(z[[0, 3]])
+    assert mot.last_dropouts == 0  # counts the last update only
+    mot.update(z)
+    assert mot.last_dropouts == 2
+    # ids stay unique among the valid rows, dropouts included; a bad call changes nothing
+    with pytest.raises(ValueError, match="unique"):
+        mot.update(np.array([[0.0, 0.0], [np.nan, 0.0]]), ids=np.array([1, 1]))
+    assert mot.last_dropouts == 2
+    mot.reset()
+    assert mot.last_dropouts == 0
