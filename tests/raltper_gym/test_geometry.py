@@ -36,7 +36,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull, cKDTree
 
-import raltper_gym.geometry as geom
+import raltper_gym.geometry.polygon_kernels as polygon_kernels
 from raltper_gym.geometry import (
     Disk,
     Ellipse,
@@ -370,13 +370,13 @@ def test_thin_nearly_parallel_ellipses() -> None:
 def test_numpy_and_python_polygon_kernels_agree(a: Polygon, b: Polygon) -> None:
     d_py = distance(a, b)
     p_py = closest_points(a, b)
-    old = geom._NUMPY_PAIRS
-    geom._NUMPY_PAIRS = 0
+    old = polygon_kernels._NUMPY_PAIRS
+    polygon_kernels._NUMPY_PAIRS = 0
     try:
         d_np = distance(a, b)
         p_np = closest_points(a, b)
     finally:
-        geom._NUMPY_PAIRS = old
+        polygon_kernels._NUMPY_PAIRS = old
     assert d_np == pytest.approx(d_py, abs=1e-12)
     assert (d_np == 0.0) == (d_py == 0.0)
     assert abs(float(np.linalg.norm(p_np[0] - p_np[1])) - d_py) <= 1e-9
@@ -386,7 +386,7 @@ def test_numpy_and_python_polygon_kernels_agree(a: Polygon, b: Polygon) -> None:
 def test_large_polygons_use_numpy_kernel_correctly() -> None:
     big = Polygon.regular(40, 2.0, (0.0, 0.0), 0.01)
     other = Polygon.regular(33, 1.5, (4.0, 0.3), 0.2)
-    assert len(big.vertices) * len(other.vertices) > geom._NUMPY_PAIRS
+    assert len(big.vertices) * len(other.vertices) > polygon_kernels._NUMPY_PAIRS
     d = distance(big, other)
     brute, excess = _brute(big, other)
     assert d <= brute + 1e-9 and brute - d <= excess
