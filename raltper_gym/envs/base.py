@@ -1,109 +1,30 @@
-"""Shared machinery of the differential-drive environments (open area, lane)."""
+"""The differential-drive base of the lane and open-area environments: :class:`RaltperEnv`."""
 
 from __future__ import annotations
 
 import math
 from abc import abstractmethod
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from raltper_gym.config import merge_config
 from raltper_gym.dynamics import DifferentialDrive
-from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance
+from raltper_gym.envs.common import CommonEnvMixin, check_action
+from raltper_gym.envs.observation import (
+    EGO,
+    GOAL,
+    OBSTACLES,
+    OBSTACLES_MASK,
+    position_box,
+    walker_observation_space,
+)
+from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance, wrap_angle
 from raltper_gym.obstacles import PedestrianWorld
 from raltper_gym.scenarios import Scenario
 
-__all__ = ["CommonEnvMixin", "RaltperEnv", "check_action"]
-
-_OBS_MARGIN = 50.0  # m beyond the drivable area that observation boxes still cover
-
-
-def check_action(action: Any, space: spaces.Box) -> np.ndarray:
-    """Validate an action for ``space``: right shape, finite; returns it as float array.
-
-    Raises ``ValueError`` naming the expected shape, or the offending non-finite values.
-    """
-    try:
-        a = np.asarray(action, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise ValueError(
-            f"action must be numeric with shape {space.shape}, got {action!r}"
-        ) from err
-    if a.shape != space.shape:
-        raise ValueError(
-            f"action must have shape {space.shape} (e.g. env.action_space.sample()), "
-            f"got shape {a.shape}"
-        )
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"action must be finite, got {a.tolist()} (NaN or inf)")
-    return a
-
-
-def wrap_angle(theta: float) -> float:
-    """``theta`` wrapped to ``[-π, π)``."""
-    return (theta + math.pi) % (2.0 * math.pi) - math.pi
-
-
-class CommonEnvMixin:
-    """What every raltper_gym env shares: render modes, the checked config merge, the planners'
-    drawing hook and the missing-render-mode warning."""
-
-    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
-
-    render_mode: str | None
-    config: dict[str, Any]
-    _overlay: dict[str, Any]
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        """The default configuration; ``config=`` is merged into it with checked keys."""
-        raise NotImplementedError
-
-    def _validate(self, cfg: dict[str, Any]) -> None:
-        """Raise ``ValueError`` for impossible values in the merged ``cfg``."""
-
-    def _configure(self, config: dict[str, Any] | None, render_mode: str | None) -> None:
-        """Merge ``config`` into :meth:`default_config` (unknown keys raise), validate it, and
-        check ``render_mode``."""
-        self.config = merge_config(self.default_config(), config)
-        self._validate(self.config)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
-        self.render_mode = render_mode
-
-    def set_render_overlay(
-        self,
-        plan: np.ndarray | None = None,
-        ellipses: Sequence[Ellipse] = (),
-        label: str | None = None,
-    ) -> None:
-        """Hook for planners: draw ``plan`` (``(M, ≥2)`` planned states, m) and risk ``ellipses``
-        (world frame) on the next frames.
-
-        The overlay stays until the next call or ``reset``; pass nothing to clear it.
-        """
-        self._overlay = {
-            "plan": None if plan is None else np.asarray(plan, dtype=float),
-            "ellipses": tuple(ellipses),
-            "label": label,
-        }
-
-    def _render_disabled(self) -> bool:
-        """True (with Gymnasium's usual warning) when the env was made without a render_mode."""
-        if self.render_mode is None:
-            gym.logger.warn(
-                "render() called without a render_mode; pass render_mode='rgb_array' or "
-                "'human' to gym.make"
-            )
-            return True
-        return False
+__all__ = ["RaltperEnv"]
 
 
 class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
@@ -112,7 +33,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     Subclasses provide :meth:`default_config`, :meth:`_validate` and :meth:`_make_scenario`.
     """
 
-    #: number of dynamic-obstacle slots in the observation (zero-padded)
+    #: number of dynamic-obstacle slots (K) in the observation (zero-padded)
     max_obstacles: int = 1
 
     def __init__(self, config: dict[str, Any] | None = None, render_mode: str | None = None):
@@ -130,24 +51,9 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         )
         self.action_space = self._action_box
         self.scenario: Scenario = self._make_scenario(np.random.default_rng(0))
-        xmin, xmax, ymin, ymax = self.scenario.bounds
-        m = _OBS_MARGIN
-        pose_low = np.array([xmin - m, ymin - m, -math.pi], dtype=np.float32)
-        pose_high = np.array([xmax + m, ymax + m, math.pi], dtype=np.float32)
-        k = self.max_obstacles
-        self._obs_low = np.array([xmin - m, ymin - m])
-        self._obs_high = np.array([xmax + m, ymax + m])
-        self.observation_space = spaces.Dict(  # type: ignore[assignment]
-            {
-                "ego": spaces.Box(pose_low, pose_high, dtype=np.float32),
-                "goal": spaces.Box(pose_low, pose_high, dtype=np.float32),
-                "obstacles": spaces.Box(
-                    np.tile(self._obs_low, (k, 1)).astype(np.float32),
-                    np.tile(self._obs_high, (k, 1)).astype(np.float32),
-                    dtype=np.float32,
-                ),
-                "obstacles_mask": spaces.MultiBinary(k),
-            }
+        self._obs_low, self._obs_high = position_box(self.scenario.bounds)
+        self.observation_space = walker_observation_space(  # type: ignore[assignment]
+            self.scenario.bounds, self.max_obstacles
         )
         self._state = np.asarray(self.scenario.start, dtype=float).copy()
         self._warned = False
@@ -351,10 +257,10 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
                 obstacles[:n] = np.clip(meas[:n], lo, hi)
         s = self._state
         return {
-            "ego": np.array((s[0], s[1], s[2]), dtype=np.float32),
-            "goal": self._goal_obs.copy(),
-            "obstacles": obstacles,
-            "obstacles_mask": mask,
+            EGO: np.array((s[0], s[1], s[2]), dtype=np.float32),
+            GOAL: self._goal_obs.copy(),
+            OBSTACLES: obstacles,
+            OBSTACLES_MASK: mask,
         }
 
     # ---------------------------------------------------------------- rendering
@@ -371,7 +277,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             ego=self.ego_polygon(),
             trail=np.array(self._trail),
             pedestrians_true=self.pedestrian_positions(),
-            pedestrians_measured=obs["obstacles"][obs["obstacles_mask"].astype(bool)],
+            pedestrians_measured=obs[OBSTACLES][obs[OBSTACLES_MASK].astype(bool)],
             radii=[m.radius for m in self.scenario.pedestrians],
             overlay=self._overlay,
             title=f"t = {self._k * self.dt:4.1f} s",

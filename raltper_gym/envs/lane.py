@@ -35,7 +35,8 @@ class LaneEnv(RaltperEnv):
 
     ## Observation Space
 
-    ``Dict``:
+    ``Dict`` with the :data:`~raltper_gym.envs.observation.BASE_KEYS`
+    (:mod:`raltper_gym.envs.observation` defines the keys and spaces):
 
     | key | shape | meaning |
     |-----|-------|---------|
@@ -86,7 +87,8 @@ class LaneEnv(RaltperEnv):
     ``pedestrian_y``, ``pedestrian_radius``, ``pedestrian_lateral_reversion``,
     ``process_noise_std``, ``measurement_noise_std``, ``v_max``, ``omega_max``,
     ``ego_length``, ``ego_width``, ``goal_tolerance``, ``alpha``, ``reward``. Unknown keys
-    and impossible values raise ``ValueError``.
+    and impossible values raise ``ValueError``. The class attribute ``planner_preset``
+    (``"paper"``) names the preset that ``planners.presets`` applies to this env.
 
     ## Version History
 

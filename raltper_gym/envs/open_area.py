@@ -34,7 +34,8 @@ class OpenAreaEnv(RaltperEnv):
 
     ## Observation Space
 
-    ``Dict``:
+    ``Dict`` with the :data:`~raltper_gym.envs.observation.BASE_KEYS`
+    (:mod:`raltper_gym.envs.observation` defines the keys and spaces):
 
     | key | shape | meaning |
     |-----|-------|---------|
@@ -75,7 +76,8 @@ class OpenAreaEnv(RaltperEnv):
     ``gym.make("RaltperOpenArea-v0", render_mode=None | "rgb_array" | "human", config={...})``
     with keys ``layout`` (``"paper"`` or ``"random"``), ``n_random_obstacles``, ``dt``,
     ``max_steps``, ``v_max``, ``omega_max``, ``ego_length``, ``ego_width``,
-    ``goal_tolerance``, ``alpha``, ``reward``.
+    ``goal_tolerance``, ``alpha``, ``reward``. The class attribute ``planner_preset``
+    (``"paper"``) names the preset that ``planners.presets`` applies to this env.
 
     ## Version History
 

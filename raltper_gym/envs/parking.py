@@ -7,9 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from raltper_gym.envs.base import wrap_angle
-from raltper_gym.envs.highway import HighwayEnvBase, _rectangle
-from raltper_gym.geometry import Polygon
+from raltper_gym.envs.highway_base import HighwayEnvBase, vehicle_rectangle
+from raltper_gym.geometry import Polygon, wrap_angle
 from raltper_gym.scenarios import Scenario
 
 __all__ = ["LOT_BOUNDS", "ParkingEnv"]
@@ -36,7 +35,7 @@ class ParkingEnv(HighwayEnvBase):
     ``Box([a_min, -δ_max], [a_max, δ_max], (2,), float32)``: acceleration ``a`` (m/s²,
     default ``[-5, 5]``) and steering angle ``δ`` (rad, default ``±π/4``, highway-env's
     parking range), mapped to highway-env's ``ContinuousAction`` by
-    :func:`raltper_gym.envs.highway.to_highway_action` (see RaltperHighway-v0). Speed is
+    :func:`raltper_gym.envs.highway_base.to_highway_action` (see RaltperHighway-v0). Speed is
     limited to ``speed_range`` (default ``[-5, 5]`` m/s; negative is reverse). Out-of-range
     actions are clipped; NaN/inf or a wrong shape raise ``ValueError``.
 
@@ -101,7 +100,8 @@ class ParkingEnv(HighwayEnvBase):
     ``heading_tolerance`` (rad), ``obstacles_count``, ``acceleration_range`` (m/s²),
     ``steering_max`` (rad), ``speed_range`` (m/s), ``alpha``, ``highway_config``. Unknown
     keys and impossible values raise ``ValueError``. Requires
-    ``pip install 'raltper-gym[highway]'``.
+    ``pip install 'raltper-gym[highway]'``. The class attribute ``planner_preset = "parking"``
+    names the preset that ``planners.presets`` applies to this env.
 
     ## Version History
 
@@ -109,6 +109,7 @@ class ParkingEnv(HighwayEnvBase):
     """
 
     dynamic_obstacles = False
+    planner_preset = "parking"
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
@@ -157,7 +158,7 @@ class ParkingEnv(HighwayEnvBase):
             drivable=Polygon.rectangle(
                 xmax - xmin, ymax - ymin, center=((xmin + xmax) / 2, (ymin + ymax) / 2)
             ),
-            static_obstacles=tuple(_rectangle(v) for v in self._others),
+            static_obstacles=tuple(vehicle_rectangle(v) for v in self._others),
             start=self._start_pose.copy(),
             goal=np.array(
                 [float(goal.position[0]), float(goal.position[1]), wrap_angle(float(goal.heading))]

@@ -12,7 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import raltper_gym  # noqa: F401  (registers the ids)
-from raltper_gym.envs.highway import (
+from raltper_gym.envs.highway_base import (
     ACCELERATION_RANGE,
     STEERING_RANGE,
     from_highway_action,
