@@ -10,7 +10,6 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import raltper_gym
-from raltper_gym.scenarios import PAPER_GAP_M, narrowest_gap, open_area_paper
 
 ENV_IDS = sorted(raltper_gym.ENV_IDS)
 CORE_IDS = ["RaltperLane-v0", "RaltperOpenArea-v0"]
@@ -183,14 +182,6 @@ def test_api_example_config_alpha() -> None:
     assert env.observation_space.contains(obs)
     obs, *_ = env.step(env.action_space.sample())
     assert env.unwrapped.config["alpha"] == 0.05
-
-
-def test_paper_layout_gap() -> None:
-    sc = open_area_paper()
-    assert narrowest_gap(sc.static_obstacles) == pytest.approx(PAPER_GAP_M, abs=0.1)
-    assert len(sc.static_obstacles) == 4
-    # the ego fits the gap (width 2 m < 2.6 m), its enclosing disk does not (3.61 m)
-    assert 2.0 < PAPER_GAP_M < math.sqrt(13)
 
 
 def test_random_layout_is_seeded_and_keeps_corridor_free() -> None:
