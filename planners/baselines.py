@@ -4,6 +4,12 @@
   covered by its minimal enclosing disk (radius ``sqrt(L² + W²) / 2``).
 * :class:`NominalMPCPolicy` — the same NMPC without risk awareness: mean obstacle positions
   only, ``d_min = r``.
+* :class:`NominalMarginPolicy` — the nominal NMPC with a fixed safety buffer added to d_min.
+* :class:`RaltperHalfspacePolicy` — RALTPER with the half-space risk bound.
+
+The MPC baselines differ from :class:`~planners.raltper.RaltperPolicy` only by the fields
+they declare in ``defining_fields`` (and ``policy_defaults``); their configuration is resolved
+in the same place (:mod:`planners.raltper.resolve`).
 * :class:`PathFollowerPolicy` — the Hybrid A* path tracked by pure pursuit, no replanning
   around dynamic obstacles.
 * :class:`RandomPolicy` — uniform random actions (seeded).
@@ -12,65 +18,69 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from planners.base import split_observation
+from planners.env_view import env_view
 from planners.hybrid_astar import HybridAStar, HybridAStarConfig
-from planners.raltper import RaltperConfig, RaltperPolicy
+from planners.raltper import RaltperPolicy
 from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
+from raltper_gym.geometry import wrap_angle
 from raltper_gym.scenarios import Scenario
 
 __all__ = [
+    "NOMINAL_MARGIN_M",
     "DiskPolicy",
     "NominalMPCPolicy",
+    "NominalMarginPolicy",
     "PathFollowerConfig",
     "PathFollowerPolicy",
+    "RaltperHalfspacePolicy",
     "RandomPolicy",
 ]
+
+
+class RaltperHalfspacePolicy(RaltperPolicy):
+    """RALTPER with the half-space risk bound κ = Φ⁻¹(1 − α) (docs/math.md 2, extension)."""
+
+    policy_name = "raltper-halfspace"
+    defining_fields = MappingProxyType({"risk_bound": "halfspace"})
 
 
 class DiskPolicy(RaltperPolicy):
     """RALTPER with the ego covered by its minimal enclosing disk (paper's RAFTER baseline)."""
 
-    @classmethod
-    def default_config(cls) -> RaltperConfig:
-        return RaltperConfig(footprint="disk")
-
-    @classmethod
-    def from_env(cls, env: Any, config: RaltperConfig | None = None) -> RaltperPolicy:
-        cfg = replace(config, footprint="disk") if config is not None else None
-        return super().from_env(env, cfg)
+    policy_name = "disk"
+    defining_fields = MappingProxyType({"footprint": "disk"})
 
 
 class NominalMPCPolicy(RaltperPolicy):
     """The same NMPC without risk awareness: obstacle means only, ``d_min = r``."""
 
-    @classmethod
-    def default_config(cls) -> RaltperConfig:
-        return RaltperConfig(risk_aware=False)
-
-    @classmethod
-    def from_env(cls, env: Any, config: RaltperConfig | None = None) -> RaltperPolicy:
-        cfg = replace(config, risk_aware=False) if config is not None else None
-        return super().from_env(env, cfg)
+    policy_name = "nominal"
+    defining_fields = MappingProxyType({"risk_aware": False, "nominal_margin": 0.0})
 
 
-def _env_parts(env: Any) -> tuple[int, Any, Any, Any]:
-    """(n_envs, model, scenario getter, action space) of a Gymnasium env or a VecEnv."""
-    if hasattr(env, "num_envs") and hasattr(env, "env_method"):
-        return (
-            int(env.num_envs),
-            env.get_attr("model", indices=[0])[0],
-            lambda i: env.get_attr("scenario", indices=[i])[0],
-            env.action_space,
-        )
-    base = getattr(env, "unwrapped", env)
-    if not hasattr(base, "scenario"):
-        raise TypeError(f"need a raltper_gym environment, got {type(base).__name__}")
-    return 1, base.model, lambda i: base.scenario, env.action_space
+#: the default fixed inflation (m) of :class:`NominalMarginPolicy`, chosen by the sweep in
+#: ``benchmarks/nominal_margin_sweep.py`` on the paper lane
+NOMINAL_MARGIN_M = 0.3
+
+
+class NominalMarginPolicy(RaltperPolicy):
+    """The same NMPC on mean predictions with a fixed safety buffer: ``d_min = r + margin``.
+
+    The common practice a reviewer asks for: deterministic inflation instead of a risk
+    bound. The buffer is ``RaltperConfig.nominal_margin`` (default :data:`NOMINAL_MARGIN_M`,
+    a user setting may change it).
+    """
+
+    policy_name = "nominal-margin"
+    defining_fields = MappingProxyType({"risk_aware": False})
+    policy_defaults = MappingProxyType({"nominal_margin": NOMINAL_MARGIN_M})
 
 
 @dataclass
@@ -104,8 +114,8 @@ class PathFollowerPolicy:
     @classmethod
     def from_env(cls, env: Any, config: PathFollowerConfig | None = None) -> PathFollowerPolicy:
         """A path follower for ``env`` (Gymnasium env or VecEnv)."""
-        n, model, get_scenario, _ = _env_parts(env)
-        return cls(get_scenario, model, n, config)
+        view = env_view(env)
+        return cls(view.scenario, view.model, view.num_envs, config)
 
     def reset(self) -> None:
         """Forget the paths; the next ``predict`` searches again."""
@@ -136,8 +146,7 @@ class PathFollowerPolicy:
         direction = float(path[j, 3])
         heading = float(x[2]) + (0.0 if direction > 0 else math.pi)
         dx, dy = target[0] - x[0], target[1] - x[1]
-        alpha = math.atan2(dy, dx) - heading
-        alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
+        alpha = wrap_angle(math.atan2(dy, dx) - heading)
         dist = max(math.hypot(dx, dy), 1e-6)
         curvature = 2.0 * math.sin(alpha) / dist
         goal_dist = math.hypot(path[-1, 0] - x[0], path[-1, 1] - x[1])
@@ -191,9 +200,9 @@ class RandomPolicy:
 
     @classmethod
     def from_env(cls, env: Any, seed: int | None = 0) -> RandomPolicy:
-        """A random policy over ``env``'s action space."""
-        n = int(getattr(env, "num_envs", 1))
-        return cls(env.action_space, n, seed)
+        """A random policy over ``env``'s (single) action space."""
+        view = env_view(env)
+        return cls(view.single_action_space, view.num_envs, seed)
 
     def reset(self) -> None:
         """Re-seed the action sampler."""

@@ -1,4 +1,4 @@
-"""Dual collision-distance constraints as CasADi building blocks (MATH.md 2–3).
+"""Dual collision-distance constraints as CasADi building blocks (docs/math.md 2–3).
 
 For the ego footprint ``E = R(θ) B + t`` with ``B = {y : G y ≤ g}``, any dual-feasible point
 gives a lower bound on a distance, so requiring the dual objective ``≥ d_min`` guarantees the
@@ -15,7 +15,7 @@ distance ``≥ d_min``. Three obstacle kinds, stacked by a planner per obstacle 
       ‖Aᵀλ‖² ≤ 1,  Gᵀμ_B + Rᵀ Aᵀ λ = 0,  λ, μ_B ≥ 0
 
 ``smooth=True`` replaces the square root by the pair ``s ≥ 0``, ``s² ≥ κ² λᵀΣλ`` with
-``s = λᵀ(t − μ) − μ_Bᵀ g − d_min`` (MATH.md 2), which needs no ε.
+``s = λᵀ(t − μ) − μ_Bᵀ g − d_min`` (docs/math.md 2), which needs no ε.
 
 The geometric warm start (:func:`ellipse_dual_guess`, :func:`polygon_dual_guess`) puts λ along
 the obstacle-to-ego direction and solves ``Gᵀμ_B = −Rᵀλ`` on one pair of adjacent faces.
@@ -92,7 +92,7 @@ def rotation_casadi(theta: Any) -> Any:
 def _risk_term(
     block: ConstraintBlock, base: Any, quad: Any, kappa: Any, d_min: Any, eps: float, smooth: bool
 ) -> None:
-    """Add ``base − κ sqrt(quad + ε) ≥ d_min`` (or its smooth pair)."""
+    """Add ``base − κ sqrt(quad + ε) ≥ d_min`` (or its smooth pair); a slack is in ``base``."""
     if smooth:
         s = base - d_min
         block.add(s, 0.0, math.inf, distance=True)
@@ -115,15 +115,17 @@ def ellipse_block(
     *,
     eps: float = DEFAULT_EPS,
     smooth: bool = False,
+    slack: Any = 0.0,
 ) -> ConstraintBlock:
     """Constraints keeping the footprint at pose ``(t, θ)`` ``d_min`` away from an ellipse.
 
     ``lam`` (2 × 1) and ``mu`` (m × 1, bounded ≥ 0 by the caller) are decision variables;
     ``mean`` (2 × 1), ``cov`` (2 × 2, Σ; for a fixed ellipse its shape matrix with ``κ = 1``),
-    ``kappa`` and ``d_min`` may be parameters.
+    ``kappa`` and ``d_min`` may be parameters. ``slack`` (m, a variable ≥ 0 of a soft
+    problem) is added to the distance side: the bound becomes ``dist + slack ≥ d_min``.
     """
     block = ConstraintBlock()
-    base = ca.dot(lam, t - mean) - ca.dot(mu, ca.DM(g))
+    base = ca.dot(lam, t - mean) - ca.dot(mu, ca.DM(g)) + slack
     quad = ca.dot(lam, ca.mtimes(cov, lam))
     _risk_term(block, base, quad, kappa, d_min, eps, smooth)
     block.add(ca.dot(lam, lam), -math.inf, 1.0)
@@ -147,16 +149,18 @@ def polygon_block(
     kappa: Any = 0.0,
     eps: float = DEFAULT_EPS,
     smooth: bool = False,
+    slack: Any = 0.0,
 ) -> ConstraintBlock:
     """Constraints keeping the footprint ``d_min`` away from ``{o : A (o − center) ≤ b}``.
 
     ``lam`` (m_o × 1) and ``mu`` (m × 1) are decision variables, both bounded ≥ 0 by the
     caller. With ``cov`` (2 × 2) the centre is Gaussian ``N(center, cov)`` and ``kappa``
-    scales the risk term (MATH.md 3, extension); without, the polygon is deterministic (OBCA).
+    scales the risk term (docs/math.md 3, extension); without, the polygon is deterministic
+    (OBCA). ``slack`` is added to the distance side, as in :func:`ellipse_block`.
     """
     block = ConstraintBlock()
     c = ca.DM.zeros(2, 1) if center is None else center
-    base = ca.dot(ca.mtimes(A, t - c) - b, lam) - ca.dot(mu, ca.DM(g))
+    base = ca.dot(ca.mtimes(A, t - c) - b, lam) - ca.dot(mu, ca.DM(g)) + slack
     a_lam = ca.mtimes(A.T, lam)
     if cov is None:
         block.add(base - d_min, 0.0, math.inf, distance=True)
@@ -304,7 +308,7 @@ def dual_distance(
 
     For an ellipse or disk it equals ``dist(E, obstacle)`` when separated and is ``≤ 0`` when
     they intersect (strong duality). For a polygon, ``cov``/``kappa`` add the Gaussian-centre
-    term of MATH.md 3 (``cov=None`` is the deterministic OBCA distance).
+    term of docs/math.md 3 (``cov=None`` is the deterministic OBCA distance).
     """
     pose = np.asarray(pose, dtype=float)
     G, gv = footprint.A, footprint.b

@@ -53,6 +53,7 @@ class CommonEnvMixin:
     drawing hook and the missing-render-mode warning."""
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
+    planner_preset: str = "paper"
 
     render_mode: str | None
     config: dict[str, Any]

@@ -682,6 +682,8 @@ class HighwayEnv(HighwayEnvBase):
     * v0: initial version (highway-env 1.12).
     """
 
+    planner_preset = "highway"
+
     @classmethod
     def default_config(cls) -> dict[str, Any]:
         cfg = cls._common_config()

@@ -108,6 +108,8 @@ class ParkingEnv(HighwayEnvBase):
     * v0: initial version (highway-env 1.12).
     """
 
+    planner_preset = "parking"
+
     dynamic_obstacles = False
 
     @classmethod

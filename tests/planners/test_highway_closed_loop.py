@@ -1,8 +1,8 @@
 """Seeded closed loops of RALTPER on the highway-env variants (issue 6, item 3).
 
 ``make_policy("raltper", env)`` picks the env's preset (:mod:`planners.presets`); these runs
-check that the preset drives the default-density highway without a collision, that it parks
-in the parking lot and that the presets are found. Closed loops are ``slow`` (about 10 s per
+check that the preset drives the default-density highway without a collision and that it
+parks in the parking lot, also when a user setting changes α only. Closed loops are ``slow`` (about 10 s per
 highway episode, 3 to 10 s per parking episode).
 """
 
@@ -18,17 +18,17 @@ pytest.importorskip("highway_env")
 
 import raltper_gym  # noqa: F401  (registers the env ids)
 from planners import RaltperConfig, make_policy
-from planners.presets import HIGHWAY_STEERING_MAX, preset_for
-from planners.raltper import RaltperPolicy
 
 HIGHWAY_SEEDS = (0, 1, 2)
 PARKING_SEEDS = (0, 1, 2)
 
 
-def _episode(env: gym.Env[Any, Any], seed: int, max_steps: int) -> dict[str, Any]:
+def _episode(
+    env: gym.Env[Any, Any], seed: int, max_steps: int, config: RaltperConfig | None = None
+) -> dict[str, Any]:
     """One closed-loop episode; the last info plus solve counts."""
     obs, info = env.reset(seed=seed)
-    policy = make_policy("raltper", env)
+    policy = make_policy("raltper", env, config=config)
     solve_ms: list[float] = []
     for _ in range(max_steps):
         action, _ = policy.predict(obs, deterministic=True)
@@ -40,37 +40,6 @@ def _episode(env: gym.Env[Any, Any], seed: int, max_steps: int) -> dict[str, Any
     out["stats"] = policy.stats()[0]
     out["solve_ms_median"] = float(np.median(solve_ms))
     return out
-
-
-def test_presets_are_found_and_others_keep_the_default() -> None:
-    hw = gym.make("RaltperHighway-v0")
-    lane = gym.make("RaltperLane-v0")
-    try:
-        preset = preset_for(hw)
-        assert preset is not None and preset.config.local_target_distance is not None
-        policy = RaltperPolicy.from_env(hw)
-        assert policy.config == preset.config
-        assert policy.model.delta_max == pytest.approx(HIGHWAY_STEERING_MAX)  # type: ignore[attr-defined]
-        # an explicit config wins over the preset
-        assert RaltperPolicy.from_env(hw, RaltperConfig()).config == RaltperConfig()
-        assert preset_for(lane) is None
-        assert RaltperPolicy.from_env(lane).config == RaltperConfig()
-        assert make_policy("raltper", lane).config == RaltperConfig()
-    finally:
-        hw.close()
-        lane.close()
-
-
-def test_parking_has_a_preset() -> None:
-    env = gym.make("RaltperParking-v0")
-    try:
-        preset = preset_for(env)
-        assert preset is not None
-        assert preset.config.astar.allow_reverse
-        # the Hybrid A* circle is at least highway-env's centre turning circle (5.59 m)
-        assert preset.config.astar.min_turn_radius >= 5.59
-    finally:
-        env.close()
 
 
 @pytest.mark.slow
@@ -106,3 +75,15 @@ def test_parking_closed_loop_parks() -> None:
         assert not info["collision"], (seed, info)
         assert info["is_success"], (seed, info)
         assert info["distance_to_goal"] <= 0.5 and info["heading_error"] <= 0.25, (seed, info)
+
+
+@pytest.mark.slow
+def test_parking_with_a_user_alpha_still_parks() -> None:
+    """A user config that changes only α keeps the parking preset: it parks, no collision."""
+    env = gym.make("RaltperParking-v0")
+    try:
+        info = _episode(env, 1, max_steps=400, config=RaltperConfig(alpha=0.05))
+    finally:
+        env.close()
+    assert not info["collision"], info
+    assert info["is_success"], info

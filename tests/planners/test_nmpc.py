@@ -117,10 +117,35 @@ def test_shift_moves_every_stage_one_step() -> None:
         np.testing.assert_array_equal(s[prob.w_slice(f"x{k}")], w[prob.w_slice(f"x{k + 1}")])
     for k in range(N - 1):
         np.testing.assert_array_equal(s[prob.w_slice(f"u{k}")], w[prob.w_slice(f"u{k + 1}")])
-        np.testing.assert_array_equal(
-            s[prob.w_slice(f"e0_lam{k}")], w[prob.w_slice(f"e0_lam{k + 1}")]
-        )
+    # the duals and slacks of stage k (constraints on x_k) exist for k = 1..N
+    for k in range(1, N):
+        for name in (f"e0_lam{k}", f"e0_mu{k}", f"s_e0_{k}", f"s_area{k}"):
+            nxt = name[: -len(str(k))] + str(k + 1)
+            np.testing.assert_array_equal(s[prob.w_slice(name)], w[prob.w_slice(nxt)])
     np.testing.assert_array_equal(s[prob.w_slice(f"u{N - 1}")], w[prob.w_slice(f"u{N - 1}")])
+    np.testing.assert_array_equal(s[prob.w_slice(f"e0_lam{N}")], w[prob.w_slice(f"e0_lam{N}")])
+
+
+def test_variables_and_constraints_are_in_stage_order() -> None:
+    """Per stage: x_k, u_k, then that stage's auxiliaries; constraints: the gap-closing
+    dynamics of stage k, then stage k's path constraints (docs/math.md 6)."""
+    N = 4
+    prob = NMPCProblem(
+        DifferentialDrive(), Polygon.rectangle(3.0, 2.0), NMPCConfig(horizon=N, n_ellipse_slots=1)
+    )
+    order = ["x0", "u0"]
+    for k in range(1, N + 1):
+        order += [f"x{k}"] + ([f"u{k}"] if k < N else [])
+        order += [f"e0_lam{k}", f"e0_mu{k}", f"s_e0_{k}", f"s_area{k}"]
+    starts = [int(prob.w_slice(name)[0]) for name in order]
+    assert starts == sorted(starts)
+    assert int(prob.w_slice(order[-1])[-1]) == prob.n_w - 1
+    rows = ["dyn0", "init"]
+    for k in range(1, N + 1):
+        rows += ([f"dyn{k}"] if k < N else []) + [f"area{k}", f"e0_{k}"]
+    firsts = [int(prob.g_slice(name)[0]) for name in rows]
+    assert firsts == sorted(firsts)
+    assert int(prob.g_slice(rows[-1])[-1]) == prob.n_g - 1
 
 
 def test_parameter_errors_name_the_fix() -> None:

@@ -130,7 +130,8 @@ def test_infeasible_start_brakes_and_reports() -> None:
     action, _ = policy.predict(obs)
     diag = policy.last_info[0]
     assert diag["fallback"] and diag["status"] == "fallback" and diag["fallback_kind"] == "brake"
-    assert diag["solver_status"] != "Solve_Succeeded"
+    # the soft NLP is feasible by construction; no plan meets the constraints: slack > 0
+    assert not diag["success"] and diag["slack"] > 0.0
     np.testing.assert_allclose(action, [0.0, 0.0])
     assert policy.stats()[0]["fallbacks"] == 1
 

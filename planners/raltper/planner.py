@@ -1,94 +1,29 @@
-"""RALTPER as a policy: track → predict → risk regions → NMPC → u₀ (paper Algorithm 1).
+"""The RALTPER loop for one env: track → predict → risk regions → NMPC → u₀ (paper Algorithm 1).
 
-:class:`RaltperPlanner` drives one environment; :class:`RaltperPolicy` wraps one planner per
-environment index behind SB3's ``predict`` so that ``evaluate_policy`` runs it unchanged, on a
-plain Gymnasium env or a ``VecEnv``.
+:class:`RaltperPlanner` drives one environment (one scenario at a time);
+:class:`~planners.raltper.policy.RaltperPolicy` wraps one planner per environment index behind
+SB3's ``predict``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields, replace
+from collections.abc import Sequence
+from dataclasses import fields, replace
 from typing import Any, Literal
 
 import numpy as np
 
-from planners.hybrid_astar import HybridAStar, HybridAStarConfig
+from planners.hybrid_astar import HybridAStar
 from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PlanResult, PolygonSlot
-from planners.prediction import MultiObstacleTracker, TrackerKind, make_tracker
-from planners.risk import RiskAllocation, RiskBound, allocate_alpha, check_alpha, kappa
+from planners.prediction import MultiObstacleTracker, make_tracker
+from planners.raltper.config import RaltperConfig
+from planners.risk import allocate_alpha, check_alpha, kappa
 from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
-from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance
+from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance, wrap_angle
 from raltper_gym.scenarios import Scenario
 
-__all__ = ["RaltperConfig", "RaltperPlanner", "RaltperPolicy"]
-
-
-@dataclass
-class RaltperConfig:
-    """Settings of the RALTPER planner (units in the comments)."""
-
-    #: N, prediction/control steps. 30 (3 s at dt = 0.1 s) by default: with 20, an ego
-    #: approaching at 2 m/s starts its lateral manoeuvre too late to overtake the lane's
-    #: pedestrian in 4 of 10 seeds (it follows behind instead; see the issue note)
-    horizon: int = 30
-    alpha: float | None = None  #: acceptable collision probability; None = the env's config
-    risk_bound: RiskBound = "ellipse"  #: "ellipse" (paper) or "halfspace" (extension)
-    risk_allocation: RiskAllocation = "per_step"  #: "per_step" (paper) or "horizon"
-    risk_aware: bool = True  #: False: mean positions only, d_min = r (non-risk-aware MPC)
-    footprint: Literal["polygon", "disk"] = "polygon"  #: "disk": minimal enclosing disk (RAFTER)
-    margin: float = 0.05  #: added to a pedestrian's radius: d_min = r + margin (m)
-    static_margin: float = 0.05  #: d_min to static obstacles (m)
-    obstacle_radius: float = 0.3  #: radius of a dynamic obstacle the scenario does not describe (m)
-    #: position random walk per step (m) of a dynamic obstacle the scenario does not describe;
-    #: None = 0.1 m for cars ("box" obstacles), 0.05 m otherwise
-    obstacle_process_std: float | None = None
-    #: paper Algorithm 1 "get local target": the goal the NMPC is attracted to is moved back
-    #: along the goal's heading line to at most this far (m) ahead of the ego (a far goal, e.g.
-    #: 500 m down a highway, would otherwise dominate the squared goal cost); None = the goal
-    local_target_distance: float | None = None
-    #: with ``local_target_distance``: keep the target that far ahead even past the goal (a
-    #: finish line, e.g. the highway's goal distance) instead of settling on the goal
-    local_target_past_goal: bool = False
-    tracker: TrackerKind = "kf"  #: "kf" (CV), "ekf"/"ukf" (CTRV) or "imm"
-    tracker_options: dict[str, Any] = field(default_factory=dict)  #: extra tracker keywords
-    #: P_k after the first cycle: "previous" (paper Algorithm 1: the previous solution, shifted),
-    #: "path" (the Hybrid A* path ahead), "auto" ("path" when the map has static obstacles)
-    reference: Literal["auto", "previous", "path"] = "auto"
-    reference_speed: float | None = None  #: speed along the Hybrid A* path (m/s); None = 0.8 v_max
-    stall_time_s: float = 3.0  #: no progress for this long ⇒ stall (s)
-    stall_progress_m: float = 0.3  #: progress needed within stall_time_s (m)
-    #: end the Hybrid A* path with a straight approach this long (m) into a goal pose
-    #: ``(x, y, θ)`` along θ (0: search to the goal itself). A car-like body whose reference
-    #: point slips in a turn (highway-env's centre) is ``β`` off the path's tangent on an arc,
-    #: so an arc that ends at the goal leaves it ``β`` off the goal heading
-    goal_approach_m: float = 0.0
-    nmpc: NMPCConfig = field(default_factory=NMPCConfig)  #: weights and IPOPT settings
-    astar: HybridAStarConfig = field(default_factory=HybridAStarConfig)  #: initial path search
-
-    def __post_init__(self) -> None:
-        if int(self.horizon) < 1:
-            raise ValueError(f"horizon must be >= 1 step, got {self.horizon}")
-        if self.alpha is not None:
-            check_alpha(self.alpha)
-        if self.risk_bound not in ("ellipse", "halfspace"):
-            raise ValueError(
-                f"risk_bound must be 'ellipse' or 'halfspace', got {self.risk_bound!r}"
-            )
-        if self.footprint not in ("polygon", "disk"):
-            raise ValueError(f"footprint must be 'polygon' or 'disk', got {self.footprint!r}")
-        if self.reference not in ("auto", "previous", "path"):
-            raise ValueError(
-                f"reference must be 'auto', 'previous' or 'path', got {self.reference!r}"
-            )
-        for name in ("margin", "static_margin", "goal_approach_m"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0 m")
-        for name in ("obstacle_process_std", "local_target_distance"):
-            value = getattr(self, name)
-            if value is not None and not value > 0:
-                raise ValueError(f"{name} must be > 0 m or None, got {value!r}")
+__all__ = ["RaltperPlanner"]
 
 
 # ------------------------------------------------------------------------------- problem cache
@@ -116,10 +51,6 @@ def _unwrap_from(reference: float, angles: np.ndarray) -> np.ndarray:
     return out + 2 * math.pi * np.round((reference - out[0]) / (2 * math.pi))
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
 class RaltperPlanner:
     """The RALTPER loop for one environment (one scenario at a time)."""
 
@@ -134,6 +65,7 @@ class RaltperPlanner:
         dynamic_shape: Literal["disk", "box"] = "disk",
         measurement_noise_std: float | None = None,
     ) -> None:
+        self._cycle_kappa = 0.0
         self.model = model
         self.config = cfg = config or RaltperConfig()
         self.alpha = check_alpha(cfg.alpha if cfg.alpha is not None else alpha)
@@ -144,7 +76,14 @@ class RaltperPlanner:
         self._measurement_std = measurement_noise_std
         self.N = int(cfg.horizon)
         self.scenario = scenario
-        self.stats = {"fallbacks": 0, "stalls": 0, "replans": 0, "solves": 0, "failures": 0}
+        self.stats = {
+            "fallbacks": 0,
+            "stalls": 0,
+            "replans": 0,
+            "solves": 0,
+            "failures": 0,
+            "cap_hits": 0,
+        }
         self.reset(scenario)
 
     # ------------------------------------------------------------------ episode setup
@@ -341,7 +280,7 @@ class RaltperPlanner:
         x0[: ego.size] = ego[: self.model.nx]
         if self._prev is not None:  # keep θ continuous with the previous plan
             th_prev = float(self._prev.states[1, 2])
-            x0[2] = th_prev + _wrap(float(x0[2]) - th_prev)
+            x0[2] = th_prev + wrap_angle(float(x0[2]) - th_prev)
         goal = np.asarray(obs.get("goal", self.scenario.goal), dtype=float)
         if not np.all(np.isfinite(goal)):
             raise ValueError("observation 'goal' must be finite")
@@ -398,7 +337,8 @@ class RaltperPlanner:
         fallback = False
         how = None
         status = res.status
-        if res.success:
+        self.stats["cap_hits"] += int(res.cap_hit)
+        if res.feasible:
             u = self.model.clip_control(res.controls[0])
             self._prev = res
             plan, controls = res.states, res.controls
@@ -415,11 +355,12 @@ class RaltperPlanner:
         # 4. progress watchdog
         stalled = self._watchdog(x0, goal)
 
-        kap = self._kappa()
+        kap = self._cycle_kappa
         info: dict[str, Any] = {
             "status": status,
             "solver_status": res.status,
-            "success": bool(res.success),
+            "success": bool(res.feasible),
+            "slack": float(res.slack),
             "fallback": fallback,
             "iterations": res.iterations,
             "solve_ms": res.solve_ms,
@@ -477,7 +418,7 @@ class RaltperPlanner:
             "plan": np.array([x0, self.model.step(x0, u, self.dt)]),
             "controls": u[None],
             "predictions": preds,
-            "kappa": self._kappa(),
+            "kappa": self._cycle_kappa,
             "d_min": radii,
             "stalled": False,
             "fallback_kind": "brake",
@@ -488,12 +429,20 @@ class RaltperPlanner:
         self.last_info = info
         return u, info
 
-    def _kappa(self) -> float:
+    def _step_alpha(self, n_observed: int) -> float:
+        """The α of each chance constraint: per step and obstacle (paper), split over the
+        horizon and the slots (``risk_allocation="horizon"``), or the risk budget β split over
+        the horizon and the ``n_observed`` obstacles (Boole, docs/math.md 5)."""
+        cfg = self.config
+        if cfg.risk_budget is not None:
+            return float(cfg.risk_budget) / (self.N * max(1, n_observed))
+        return allocate_alpha(self.alpha, self.N, max(1, self.n_dynamic), cfg.risk_allocation)
+
+    def _kappa(self, n_observed: int = 1) -> float:
         cfg = self.config
         if not cfg.risk_aware:
             return 0.0
-        a = allocate_alpha(self.alpha, self.N, max(1, self.n_dynamic), cfg.risk_allocation)
-        return kappa(a, cfg.risk_bound)
+        return kappa(self._step_alpha(n_observed), cfg.risk_bound)
 
     def _dynamic_slots(
         self, obs: dict[str, np.ndarray]
@@ -531,7 +480,7 @@ class RaltperPlanner:
                 else:  # CTRV trackers: start at the observed heading and speed
                     self._birth_options[i] = {"initial_heading": h, "initial_speed": v}
         self.tracks.update(meas, mask)
-        kap = self._kappa()
+        kap = self._cycle_kappa = self._kappa(int(np.count_nonzero(mask)))
         slots: list[Any] = [None] * self.n_dynamic
         means, covs, radii = [], [], []
         for tid, pred in self.tracks.predict(N, self.dt):
@@ -541,8 +490,8 @@ class RaltperPlanner:
             if cfg.risk_aware:
                 d_min = r + cfg.margin
                 cov = pred.covs
-            else:
-                d_min = r
+            else:  # mean predictions, a fixed buffer (0 for the plain nominal MPC)
+                d_min = r + cfg.nominal_margin
                 cov = np.zeros_like(pred.covs)
             if boxes:
                 body = Polygon.rectangle(
@@ -649,187 +598,3 @@ class RaltperPlanner:
             while self._progress and self._t - self._progress[0][0] > self.config.stall_time_s:
                 self._progress.pop(0)
         return False
-
-
-# ------------------------------------------------------------------------------- the policy
-def _is_vec_env(env: Any) -> bool:
-    return hasattr(env, "num_envs") and hasattr(env, "env_method")
-
-
-class RaltperPolicy:
-    """RALTPER behind SB3's ``predict``: one :class:`RaltperPlanner` per environment index.
-
-    Build it with :meth:`from_env` from a Gymnasium env or an SB3 ``VecEnv``; it reads the
-    current ``scenario`` at each episode start (``episode_start``, or a pose jump when the
-    caller passes none). ``last_info`` holds one diagnostics dict per env after each
-    ``predict``.
-    """
-
-    def __init__(
-        self,
-        get_scenario: Callable[[int], Scenario],
-        model: VehicleModel,
-        n_envs: int = 1,
-        config: RaltperConfig | None = None,
-        *,
-        n_dynamic: int = 1,
-        alpha: float = 0.1,
-        overlay: Callable[[int, dict[str, Any]], None] | None = None,
-        dynamic_shape: Literal["disk", "box"] = "disk",
-        measurement_noise_std: float | None = None,
-    ) -> None:
-        self._dynamic_shape: Literal["disk", "box"] = dynamic_shape
-        self._measurement_std = measurement_noise_std
-        self.config = config or RaltperConfig()
-        self._get_scenario = get_scenario
-        self.model = model
-        self.n_envs = int(n_envs)
-        self.n_dynamic = int(n_dynamic)
-        self.alpha = alpha
-        self._overlay = overlay
-        self._planners: list[RaltperPlanner | None] = [None] * self.n_envs
-        self._last_pose: list[np.ndarray | None] = [None] * self.n_envs
-        self.last_info: list[dict[str, Any]] = [{} for _ in range(self.n_envs)]
-
-    @classmethod
-    def from_env(cls, env: Any, config: RaltperConfig | None = None) -> RaltperPolicy:
-        """A policy for ``env`` (a Gymnasium env or an SB3 ``VecEnv``).
-
-        Without ``config`` the env's preset (:func:`planners.presets.preset_for`: the highway
-        and the parking lot have one) supplies the configuration and may adapt the planner's
-        vehicle model; other envs get :meth:`default_config`.
-        """
-        if config is None:
-            from planners.presets import preset_for
-
-            preset = preset_for(env)
-            cfg = preset.config if preset is not None else cls.default_config()
-            adapt_model = preset.model if preset is not None else None
-        else:
-            cfg, adapt_model = config, None
-        if _is_vec_env(env):
-            n = int(env.num_envs)
-            model = env.get_attr("model", indices=[0])[0]
-            obs_space = env.observation_space
-            env_cfg = env.get_attr("config", indices=[0])[0]
-            render = env.get_attr("render_mode", indices=[0])[0]
-
-            def get_scenario(i: int) -> Scenario:
-                return env.get_attr("scenario", indices=[i])[0]
-
-            def overlay(i: int, info: dict[str, Any]) -> None:
-                env.env_method(
-                    "set_render_overlay",
-                    info["plan"],
-                    info["risk_ellipses"],
-                    "raltper",
-                    indices=[i],
-                )
-        else:
-            base = getattr(env, "unwrapped", env)
-            if not hasattr(base, "scenario"):
-                raise TypeError(
-                    "RaltperPolicy.from_env needs a raltper_gym environment (with a "
-                    f"`scenario`), got {type(base).__name__}"
-                )
-            n = 1
-            model = base.model
-            obs_space = env.observation_space
-            env_cfg = base.config
-            render = base.render_mode
-
-            def get_scenario(i: int) -> Scenario:
-                return base.scenario
-
-            def overlay(i: int, info: dict[str, Any]) -> None:
-                base.set_render_overlay(info["plan"], info["risk_ellipses"], "raltper")
-
-        if adapt_model is not None:
-            model = adapt_model(model)
-        k = int(obs_space["obstacles"].shape[0]) if "obstacles" in obs_space.spaces else 0
-        shape: Literal["disk", "box"] = "box" if "obstacles_size" in obs_space.spaces else "disk"
-        noise = env_cfg.get("position_noise_std", env_cfg.get("measurement_noise_std"))
-        return cls(
-            get_scenario,
-            model,
-            n,
-            cfg,
-            n_dynamic=k,
-            alpha=float(env_cfg.get("alpha", 0.1)),
-            overlay=overlay if render is not None else None,
-            dynamic_shape=shape,
-            measurement_noise_std=None if noise is None else float(noise),
-        )
-
-    @classmethod
-    def default_config(cls) -> RaltperConfig:
-        """The configuration :meth:`from_env` uses when given none and the env has no preset
-        (:mod:`planners.presets`)."""
-        return RaltperConfig()
-
-    # ------------------------------------------------------------------ SB3 interface
-    def reset(self) -> None:
-        """Forget all episodes; the next ``predict`` starts fresh ones."""
-        self._planners = [None] * self.n_envs
-        self._last_pose = [None] * self.n_envs
-
-    def _planner(self, i: int, new_episode: bool) -> RaltperPlanner:
-        planner = self._planners[i]
-        if planner is None:
-            planner = RaltperPlanner(
-                self.model,
-                self._get_scenario(i),
-                self.config,
-                n_dynamic=self.n_dynamic,
-                alpha=self.alpha,
-                dynamic_shape=self._dynamic_shape,
-                measurement_noise_std=self._measurement_std,
-            )
-            self._planners[i] = planner
-        elif new_episode:
-            planner.reset(self._get_scenario(i))
-        return planner
-
-    def predict(
-        self,
-        observation: dict[str, np.ndarray],
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """SB3-style ``predict``: actions for a (batched or single) Dict observation."""
-        if not isinstance(observation, dict) or "ego" not in observation:
-            raise TypeError(
-                "RaltperPolicy.predict expects the Dict observation of a raltper_gym env "
-                "(keys 'ego', 'goal', 'obstacles', 'obstacles_mask'); do not flatten it"
-            )
-        ego = np.asarray(observation["ego"])
-        batched = ego.ndim == 2
-        n = ego.shape[0] if batched else 1
-        if n != self.n_envs:
-            raise ValueError(f"policy was built for {self.n_envs} envs, got {n} observations")
-        actions = []
-        for i in range(n):
-            obs_i = {
-                k: (np.asarray(v)[i] if batched else np.asarray(v)) for k, v in observation.items()
-            }
-            start = bool(episode_start[i]) if episode_start is not None else False
-            pose = np.asarray(obs_i["ego"], dtype=float)
-            last = self._last_pose[i]
-            if last is not None and episode_start is None:
-                v_max = float(np.max(np.abs(self.model.control_upper)))
-                if np.hypot(*(pose[:2] - last[:2])) > 3 * v_max * self.config.nmpc.dt + 0.5:
-                    start = True  # the caller reset the env without telling us
-            planner = self._planner(i, start)
-            u, info = planner.act(obs_i)
-            self._last_pose[i] = pose
-            self.last_info[i] = info
-            if self._overlay is not None:
-                self._overlay(i, info)
-            actions.append(u.astype(np.float32))
-        out = np.stack(actions) if batched else actions[0]
-        return out, state
-
-    def stats(self) -> list[dict[str, int]]:
-        """Counts per env: solves, solver failures, fallbacks, stalls, Hybrid A* searches."""
-        return [dict(p.stats) if p is not None else {} for p in self._planners]

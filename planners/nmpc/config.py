@@ -1,0 +1,143 @@
+"""Settings, per-solve inputs and results of the RALTPER NMPC (docs/math.md section 6).
+
+:class:`NMPCConfig` holds the solver settings; the fields marked *build* fix the NLP's shape
+(a change builds another problem), the others are parameters or solver options. The obstacle
+slots (:class:`EllipseSlot`, :class:`PolygonSlot`) are what one control cycle puts into the
+problem; :class:`PlanResult` is what a solve returns.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planners.collision import DEFAULT_EPS
+from planners.layered import LayeredConfig
+from raltper_gym.geometry import Polygon
+
+__all__ = ["SUCCESS_STATUSES", "EllipseSlot", "NMPCConfig", "PlanResult", "PolygonSlot"]
+
+#: IPOPT return statuses that count as a solved problem
+SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
+#: IPOPT's status when the CPU safety cap stopped a solve
+CAP_STATUS = "Maximum_CpuTime_Exceeded"
+
+
+@dataclass
+class NMPCConfig(LayeredConfig):
+    """Settings of the NMPC; the structural ones (marked *build*) fix the NLP's shape.
+
+    Budgets are deterministic: a solve stops after ``max_iter`` IPOPT iterations.
+    ``max_cpu_time`` is only a safety cap far above a normal solve (a solve that hits it is
+    counted in the planner's ``cap_hits``); set it to a fraction of ``dt`` for real-time
+    behaviour, at the price of results that depend on how busy the machine is.
+    """
+
+    horizon: int = 20  #: *build* N, steps
+    dt: float = 0.1  #: *build* step (s)
+    n_ellipse_slots: int = 1  #: *build* slots for Gaussian or fixed ellipses
+    n_polygon_slots: int = 0  #: *build* slots for (Gaussian) convex polygons
+    polygon_faces: int = 5  #: *build* faces per polygon slot (fewer are padded)
+    drivable_faces: int = 4  #: *build* half-spaces of the drivable area (fewer are padded)
+    smooth: bool = False  #: *build* smooth pair instead of sqrt(· + ε) (docs/math.md 2)
+    eps: float = DEFAULT_EPS  #: *build* ε under the square root (m²)
+    #: *build* soft distance and drivable-area constraints: one slack per obstacle slot and
+    #: stage, one per stage for the drivable area, with an exact L1 penalty (docs/math.md 7),
+    #: so that the NLP is feasible by construction
+    soft: bool = True
+    w_ref: float = 1.0  #: α₁, jump penalty to the reference P_k (per m² / rad²)
+    w_goal: float = 0.05  #: α₂, goal attraction (per m²)
+    w_u: float = 0.05  #: α₃, control effort (per unit²)
+    w_du: float = 0.5  #: α₃ᵇ, control smoothness (per unit² of change)
+    #: ρ, the exact penalty per metre of slack (cost units per m); larger than any constraint
+    #: multiplier of a feasible problem, so the slack is zero whenever a feasible plan exists
+    slack_penalty: float = 1e4
+    drivable_margin: float = 0.02  #: corners keep this far inside the drivable area (m)
+    tol: float = 1e-4  #: IPOPT tol
+    acceptable_tol: float = 1e-3  #: IPOPT acceptable_tol
+    acceptable_iter: int = 3  #: IPOPT acceptable_iter
+    constr_viol_tol: float = 1e-4  #: IPOPT constr_viol_tol and acceptable_constr_viol_tol
+    max_iter: int = 200  #: IPOPT iterations per solve: the deterministic budget
+    #: CPU safety cap per solve (s); None: no cap. Far above a normal solve by default
+    max_cpu_time: float | None = 2.0
+    warm_start_multipliers: bool = True  #: pass shifted multipliers (lam_g, lam_x) to IPOPT
+    ipopt_options: dict[str, Any] = field(default_factory=dict)  #: extra IPOPT options
+
+    def __post_init__(self) -> None:
+        if int(self.horizon) < 1:
+            raise ValueError(f"horizon must be >= 1 step, got {self.horizon}")
+        if not self.dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {self.dt}")
+        for name in ("n_ellipse_slots", "n_polygon_slots"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0")
+        if self.polygon_faces < 3 or self.drivable_faces < 1:
+            raise ValueError("polygon_faces must be >= 3 and drivable_faces >= 1")
+        if not self.slack_penalty > 0:
+            raise ValueError(f"slack_penalty must be > 0, got {self.slack_penalty}")
+        if self.max_cpu_time is not None and not self.max_cpu_time > 0:
+            raise ValueError(f"max_cpu_time must be > 0 s or None, got {self.max_cpu_time}")
+        if int(self.max_iter) < 1:
+            raise ValueError(f"max_iter must be >= 1, got {self.max_iter}")
+
+
+@dataclass(frozen=True)
+class EllipseSlot:
+    """One ellipse obstacle over the horizon: ``means`` (N, 2), ``covs`` (N, 2, 2) (Σ).
+
+    Row ``k`` is the obstacle at plan step ``k + 1``. For a fixed ellipse pass its shape
+    matrix as every ``covs[k]`` and ``kappa = 1``.
+    """
+
+    means: np.ndarray
+    covs: np.ndarray
+    kappa: float
+    d_min: float
+
+
+@dataclass(frozen=True)
+class PolygonSlot:
+    """One convex polygon ``{o : A (o − c_k) ≤ b}`` with ``c_k ~ N(centers[k], covs[k])``.
+
+    A static polygon has ``A, b`` in the world frame, ``centers = 0`` and ``covs = 0``.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    centers: np.ndarray
+    covs: np.ndarray
+    kappa: float
+    d_min: float
+
+    @classmethod
+    def static(cls, polygon: Polygon, horizon: int, d_min: float) -> PolygonSlot:
+        """A deterministic polygon in the world frame."""
+        return cls(
+            polygon.A, polygon.b, np.zeros((horizon, 2)), np.zeros((horizon, 2, 2)), 0.0, d_min
+        )
+
+
+@dataclass
+class PlanResult:
+    """The outcome of one solve."""
+
+    success: bool  #: IPOPT reported success (or an acceptable level)
+    status: str  #: IPOPT return status
+    iterations: int
+    solve_ms: float  #: wall time of the solver call (ms)
+    states: np.ndarray  #: (N+1, nx)
+    controls: np.ndarray  #: (N, nu)
+    cost: float
+    w: np.ndarray  #: the full primal solution (for warm starts)
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    #: largest slack of the soft constraints (m); 0 for a plan that meets every constraint
+    slack: float = 0.0
+    cap_hit: bool = False  #: the CPU safety cap stopped the solve
+
+    @property
+    def feasible(self) -> bool:
+        """Solved, and no soft constraint needed its slack (1e-4 m tolerance)."""
+        return self.success and self.slack <= 1e-4

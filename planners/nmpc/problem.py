@@ -1,0 +1,648 @@
+"""The RALTPER nonlinear MPC (paper eq. 26, docs/math.md 6–7), built once and solved many times.
+
+The NLP is an SX graph with multiple shooting and RK4 (from :mod:`raltper_gym.dynamics`),
+solved by IPOPT (MUMPS). :class:`NMPCProblem` builds it in named steps, as do-mpc's
+``setup()`` → ``_prepare_nlp`` → ``_create_nlp``:
+
+1. :meth:`~NMPCProblem._declare_parameters` — everything that changes between cycles: the
+   initial state, goal, reference, control memory, weights, drivable area, and per obstacle
+   slot its means, covariances, shape, κ and d_min;
+2. :meth:`~NMPCProblem._declare_variables` — in *stage order*: per stage ``k`` the state
+   ``x_k``, the control ``u_k`` and that stage's auxiliaries (the dual variables of its
+   distance constraints and, for a soft problem, its slacks);
+3. :meth:`~NMPCProblem._build_cost` — paper eq. (22) with squared norms, plus the exact L1
+   penalty on the slacks;
+4. :meth:`~NMPCProblem._build_constraints` — in stage order: per stage the gap-closing
+   dynamics, then that stage's path constraints (initial state, corners in the drivable
+   area, dual distance constraints);
+5. :meth:`~NMPCProblem._create_solvers` — ``nlpsol`` once (a cold and a warm-started IPOPT).
+
+It is built once per (vehicle model, footprint, horizon, slot layout); a control step only
+sets parameter values, warm-starts and solves (do-mpc's ``setup()`` / ``make_step()``). An
+empty slot is switched off through the bounds of its distance rows.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from planners.collision import (
+    ConstraintBlock,
+    ellipse_block,
+    ellipse_dual_guess,
+    polygon_block,
+    polygon_dual_guess,
+)
+from planners.nmpc.config import (
+    CAP_STATUS,
+    SUCCESS_STATUSES,
+    EllipseSlot,
+    NMPCConfig,
+    PlanResult,
+    PolygonSlot,
+)
+from raltper_gym.dynamics import KinematicBicycle, VehicleModel
+from raltper_gym.geometry import Disk, Ellipse, Polygon
+
+__all__ = ["NMPCProblem"]
+
+_PAD_OFFSET = 1.0  # m, how far outside a polygon its padding faces lie
+_WEIGHTS = ("w_ref", "w_goal", "w_u", "w_du", "slack_penalty")
+
+
+@dataclass(frozen=True)
+class _Body:
+    """The ego footprint as the constraints see it: ``B = {y : G y ≤ g}``, corners ``V``.
+
+    A disk footprint is its centre point (``g = 0``) inflated by its radius, which is added to
+    every d_min and kept off the drivable area's edges.
+    """
+
+    G: np.ndarray
+    g: np.ndarray
+    corners: np.ndarray
+    radius: float
+
+    @classmethod
+    def of(cls, footprint: Polygon | Disk) -> _Body:
+        if isinstance(footprint, Disk):
+            G = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+            return cls(G, np.zeros(4), np.zeros((1, 2)), float(footprint.radius))
+        return cls(
+            np.asarray(footprint.A, float),
+            np.asarray(footprint.b, float),
+            np.asarray(footprint.vertices, float),
+            0.0,
+        )
+
+
+class _Blocks:
+    """Named, contiguous blocks of a stacked vector (variables, parameters or constraints)."""
+
+    def __init__(self) -> None:
+        self.exprs: list[Any] = []
+        self.index: dict[str, np.ndarray] = {}
+        self.size = 0
+
+    def add(self, name: str, expr: Any) -> None:
+        n = int(expr.numel())
+        self.exprs.append(ca.vec(expr))
+        self.index[name] = np.arange(self.size, self.size + n)
+        self.size += n
+
+
+class NMPCProblem:
+    """The NLP of paper eq. (26) for one vehicle, footprint, horizon and slot layout."""
+
+    def __init__(
+        self, model: VehicleModel, footprint: Polygon | Disk, config: NMPCConfig | None = None
+    ) -> None:
+        if not isinstance(footprint, Polygon | Disk):
+            raise TypeError(
+                f"footprint must be a raltper_gym.geometry Polygon or Disk, got {footprint!r}"
+            )
+        self.model = model
+        self.footprint = footprint
+        self.config = cfg = config or NMPCConfig()
+        self.N, self.nx, self.nu = int(cfg.horizon), model.nx, model.nu
+        self._body = _Body.of(footprint)
+        self.radius = self._body.radius
+        self._ne, self._npoly = int(cfg.n_ellipse_slots), int(cfg.n_polygon_slots)
+        self._mo, self._md, self._mg = cfg.polygon_faces, cfg.drivable_faces, len(self._body.g)
+        # dual guesses use the body polygon (a disk's centre: a tiny square with the same G)
+        self._guess_body = (
+            footprint if isinstance(footprint, Polygon) else Polygon.rectangle(1e-6, 1e-6)
+        )
+        self._declare_parameters()
+        self._declare_variables()
+        cost = self._build_cost()
+        self._build_constraints()
+        self._create_solvers(cost)
+
+    # ------------------------------------------------------------------------ 1. parameters
+    def _declare_parameters(self) -> None:
+        N, nx, nu = self.N, self.nx, self.nu
+        P = _Blocks()
+        self._par: dict[str, Any] = {}
+
+        def param(name: str, rows: int, cols: int = 1) -> None:
+            sym = ca.SX.sym(name, rows, cols)
+            P.add(name, sym)
+            self._par[name] = sym
+
+        param("x0", nx)
+        param("goal", 2)
+        param("ref", nx, N + 1)
+        param("u_prev", nu)
+        param("weights", len(_WEIGHTS))
+        param("drivable_A", self._md, 2)
+        param("drivable_b", self._md)
+        for j in range(self._ne):
+            param(f"e{j}_mean", 2, N)
+            param(f"e{j}_cov", 3, N)
+            param(f"e{j}_kappa", 1)
+            param(f"e{j}_dmin", 1)
+        for j in range(self._npoly):
+            param(f"p{j}_A", self._mo, 2)
+            param(f"p{j}_b", self._mo)
+            param(f"p{j}_center", 2, N)
+            param(f"p{j}_cov", 3, N)
+            param(f"p{j}_kappa", 1)
+            param(f"p{j}_dmin", 1)
+        self._P = P
+        self._p_index = {k: slice(int(v[0]), int(v[-1]) + 1) for k, v in P.index.items()}
+        self.n_p = P.size
+
+    # ------------------------------------------------------------------------ 2. variables
+    def _declare_variables(self) -> None:
+        """Stage-ordered: ``x_k, u_k`` and stage ``k``'s auxiliaries, for ``k = 0 … N``.
+
+        Stage ``k ≥ 1`` holds the duals ``(λ, μ)`` of the distance constraints on ``x_k`` and,
+        when soft, one slack per obstacle slot and one for the drivable area.
+        """
+        N, cfg, mg, mo = self.N, self.config, self._mg, self._mo
+        W = _Blocks()
+        lb: list[float] = []
+        ub: list[float] = []
+        self._var: dict[str, Any] = {}
+        #: per-stage block names, by group, for shifting warm starts
+        self._w_groups: dict[str, list[str]] = {}
+
+        def var(name: str, rows: int, low: Any, high: Any, group: str) -> None:
+            sym = ca.SX.sym(name, rows)
+            W.add(name, sym)
+            self._var[name] = sym
+            lb.extend(np.broadcast_to(np.asarray(low, dtype=float), (rows,)).tolist())
+            ub.extend(np.broadcast_to(np.asarray(high, dtype=float), (rows,)).tolist())
+            self._w_groups.setdefault(group, []).append(name)
+
+        x_lb, x_ub = self._state_bounds()
+        self._slack_names: list[str] = []
+        for k in range(N + 1):
+            var(f"x{k}", self.nx, x_lb, x_ub, "x")
+            if k < N:
+                var(f"u{k}", self.nu, self.model.control_lower, self.model.control_upper, "u")
+            if k == 0:
+                continue
+            for j in range(self._ne):
+                var(f"e{j}_lam{k}", 2, -1.0, 1.0, f"e{j}_lam")
+                var(f"e{j}_mu{k}", mg, 0.0, math.inf, f"e{j}_mu")
+            for j in range(self._npoly):
+                var(f"p{j}_lam{k}", mo, 0.0, math.inf, f"p{j}_lam")
+                var(f"p{j}_mu{k}", mg, 0.0, math.inf, f"p{j}_mu")
+            if cfg.soft:
+                slacks = [(f"s_e{j}_{k}", f"s_e{j}") for j in range(self._ne)]
+                slacks += [(f"s_p{j}_{k}", f"s_p{j}") for j in range(self._npoly)]
+                slacks.append((f"s_area{k}", "s_area"))
+                for name, group in slacks:
+                    var(name, 1, 0.0, math.inf, group)
+                    self._slack_names.append(name)
+        self._W = W
+        self._w_index = W.index
+        self.n_w = W.size
+        self._lbw, self._ubw = np.array(lb), np.array(ub)
+        self._slack_index = (
+            np.concatenate([W.index[n] for n in self._slack_names])
+            if self._slack_names
+            else np.zeros(0, dtype=int)
+        )
+
+    def _state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lb = -np.inf * np.ones(self.model.nx)
+        ub = np.inf * np.ones(self.model.nx)
+        if isinstance(self.model, KinematicBicycle):
+            lb[3], ub[3] = self.model.v_min, self.model.v_max
+        return lb, ub
+
+    def _slack(self, name: str) -> Any:
+        return self._var[name] if self.config.soft else 0.0
+
+    # ------------------------------------------------------------------------ 3. cost
+    def _build_cost(self) -> Any:
+        """``J = α₁ Σ‖x_k − P_k‖² + α₂ Σ‖p_k − s_G‖² + α₃ (Σ‖u_k‖² + Σ‖Δu_k‖²) + ρ Σ s``."""
+        N, par, var = self.N, self._par, self._var
+        w = par["weights"]
+        w_ref, w_goal, w_u, w_du, rho = (w[i] for i in range(len(_WEIGHTS)))
+        ref, goal, u_prev = par["ref"], par["goal"], par["u_prev"]
+        J: Any = 0
+        for k in range(1, N):
+            d = var[f"x{k}"] - ref[:, k]
+            J += w_ref * ca.dot(d, d)
+        for k in range(1, N + 1):
+            d = var[f"x{k}"][:2] - goal
+            J += w_goal * ca.dot(d, d)
+        scale = ca.DM(1.0 / np.maximum(np.abs(self.model.control_upper), 1e-6))
+        for k in range(N):
+            uk = var[f"u{k}"] * scale
+            J += w_u * ca.dot(uk, uk)
+            du = (var[f"u{k}"] - (u_prev if k == 0 else var[f"u{k - 1}"])) * scale
+            J += w_du * ca.dot(du, du)
+        for name in self._slack_names:
+            J += rho * var[name]
+        return J
+
+    # ------------------------------------------------------------------------ 4. constraints
+    def _build_constraints(self) -> None:
+        """Stage-ordered: per stage ``k`` the gap-closing dynamics ``x_{k+1} − F(x_k, u_k)``
+        (``k < N``), then stage ``k``'s path constraints (``k = 0``: the initial state;
+        ``k ≥ 1``: the corners in the drivable area and the distance constraints)."""
+        N = self.N
+        con = ConstraintBlock()
+        self._g_index: dict[str, np.ndarray] = {}
+        self._g_groups: dict[str, list[str]] = {}
+
+        def add(name: str, block: ConstraintBlock, group: str | None = None) -> None:
+            start = len(con.g)
+            con.extend(block)
+            self._g_index[name] = np.arange(start, len(con.g))
+            self._g_index[name + "/distance"] = np.array(
+                [start + r for r in block.distance_rows], dtype=int
+            )
+            if group is not None:
+                self._g_groups.setdefault(group, []).append(name)
+
+        for k in range(N + 1):
+            if k < N:
+                add(f"dyn{k}", self._dynamics(k), "dyn")
+            if k == 0:
+                init = ConstraintBlock()
+                init.add(self._var["x0"] - self._par["x0"], 0.0, 0.0)
+                add("init", init)
+                continue
+            add(f"area{k}", self._drivable(k), "area")
+            for j in range(self._ne):
+                add(f"e{j}_{k}", self._ellipse(j, k), f"e{j}")
+            for j in range(self._npoly):
+                add(f"p{j}_{k}", self._polygon(j, k), f"p{j}")
+        self._con = con
+        self.n_g = len(con.g)
+        self._lbg, self._ubg = np.array(con.lbg), np.array(con.ubg)
+
+    def _dynamics(self, k: int) -> ConstraintBlock:
+        var = self._var
+        block = ConstraintBlock()
+        step = self.model.step_casadi(var[f"x{k}"], var[f"u{k}"], self.config.dt)
+        block.add(var[f"x{k + 1}"] - step, 0.0, 0.0)
+        return block
+
+    def _drivable(self, k: int) -> ConstraintBlock:
+        """Every footprint corner at ``x_k`` inside the drivable area (softened by ``s_area``)."""
+        x = self._var[f"x{k}"]
+        A, b = self._par["drivable_A"], self._par["drivable_b"]
+        c, s = ca.cos(x[2]), ca.sin(x[2])
+        upper = -self.config.drivable_margin - self.radius
+        slack = self._slack(f"s_area{k}")
+        block = ConstraintBlock()
+        for v in self._body.corners:
+            corner = ca.vertcat(x[0] + c * v[0] - s * v[1], x[1] + s * v[0] + c * v[1])
+            block.add(ca.mtimes(A, corner) - b - slack, -math.inf, upper)
+        return block
+
+    @staticmethod
+    def _cov(par: Any, k: int) -> Any:
+        return ca.vertcat(ca.horzcat(par[0, k], par[1, k]), ca.horzcat(par[1, k], par[2, k]))
+
+    def _ellipse(self, j: int, k: int) -> ConstraintBlock:
+        """Paper eq. (26) for ellipse slot ``j`` at stage ``k`` (its row ``k − 1``)."""
+        par, var, cfg, body = self._par, self._var, self.config, self._body
+        x = var[f"x{k}"]
+        return ellipse_block(
+            x[0:2],
+            x[2],
+            var[f"e{j}_lam{k}"],
+            var[f"e{j}_mu{k}"],
+            body.G,
+            body.g,
+            par[f"e{j}_mean"][:, k - 1],
+            self._cov(par[f"e{j}_cov"], k - 1),
+            par[f"e{j}_kappa"],
+            par[f"e{j}_dmin"] + self.radius,
+            eps=cfg.eps,
+            smooth=cfg.smooth,
+            slack=self._slack(f"s_e{j}_{k}"),
+        )
+
+    def _polygon(self, j: int, k: int) -> ConstraintBlock:
+        """docs/math.md 3 for polygon slot ``j`` at stage ``k`` (its row ``k − 1``)."""
+        par, var, cfg, body = self._par, self._var, self.config, self._body
+        x = var[f"x{k}"]
+        return polygon_block(
+            x[0:2],
+            x[2],
+            var[f"p{j}_lam{k}"],
+            var[f"p{j}_mu{k}"],
+            body.G,
+            body.g,
+            par[f"p{j}_A"],
+            par[f"p{j}_b"],
+            par[f"p{j}_dmin"] + self.radius,
+            center=par[f"p{j}_center"][:, k - 1],
+            cov=self._cov(par[f"p{j}_cov"], k - 1),
+            kappa=par[f"p{j}_kappa"],
+            eps=cfg.eps,
+            smooth=cfg.smooth,
+            slack=self._slack(f"s_p{j}_{k}"),
+        )
+
+    # ------------------------------------------------------------------------ 5. solvers
+    def _create_solvers(self, cost: Any) -> None:
+        cfg = self.config
+        nlp = {
+            "x": ca.vertcat(*self._W.exprs),
+            "p": ca.vertcat(*self._P.exprs),
+            "f": cost,
+            "g": ca.vertcat(*self._con.g),
+        }
+        opts: dict[str, Any] = {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.tol": cfg.tol,
+            "ipopt.acceptable_tol": cfg.acceptable_tol,
+            "ipopt.acceptable_iter": cfg.acceptable_iter,
+            "ipopt.constr_viol_tol": cfg.constr_viol_tol,
+            "ipopt.acceptable_constr_viol_tol": cfg.constr_viol_tol,
+            "ipopt.max_iter": cfg.max_iter,
+            "ipopt.linear_solver": "mumps",
+        }
+        if cfg.max_cpu_time is not None:
+            opts["ipopt.max_cpu_time"] = float(cfg.max_cpu_time)
+        for key, value in cfg.ipopt_options.items():
+            opts[key if "." in key else f"ipopt.{key}"] = value
+        self._opts = opts
+        self._nlp = nlp
+        self._solver = ca.nlpsol("raltper_nmpc", "ipopt", nlp, opts)
+        self._solver_warm: Any = None
+        if cfg.warm_start_multipliers:
+            wopts = dict(opts)
+            wopts.update(
+                {
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.warm_start_bound_push": 1e-6,
+                    "ipopt.warm_start_mult_bound_push": 1e-6,
+                    "ipopt.mu_init": 1e-3,
+                }
+            )
+            self._solver_warm = ca.nlpsol("raltper_nmpc_warm", "ipopt", nlp, wopts)
+
+    # ------------------------------------------------------------------------ layout helpers
+    def w_slice(self, name: str) -> np.ndarray:
+        """Indices of variable block ``name`` (``x3``, ``u0``, ``e0_lam4``, ...) in ``w``."""
+        return self._w_index[name]
+
+    def g_slice(self, name: str) -> np.ndarray:
+        """Indices of constraint block ``name`` (``init``, ``dyn3``, ``area2``, ``e0_4``, ...)."""
+        return self._g_index[name]
+
+    def states_of(self, w: np.ndarray) -> np.ndarray:
+        """``(N+1, nx)`` states of a primal vector."""
+        return np.stack([w[self._w_index[f"x{k}"]] for k in range(self.N + 1)])
+
+    def controls_of(self, w: np.ndarray) -> np.ndarray:
+        """``(N, nu)`` controls of a primal vector."""
+        return np.stack([w[self._w_index[f"u{k}"]] for k in range(self.N)])
+
+    def slack_of(self, w: np.ndarray) -> float:
+        """Largest slack of a primal vector (m); 0 for a hard problem."""
+        return float(np.max(w[self._slack_index], initial=0.0))
+
+    # ------------------------------------------------------------------------ parameters
+    def parameters(
+        self,
+        x0: np.ndarray,
+        goal: np.ndarray,
+        reference: np.ndarray,
+        u_prev: np.ndarray,
+        drivable: Polygon,
+        ellipses: Sequence[EllipseSlot | None] = (),
+        polygons: Sequence[PolygonSlot | None] = (),
+        weights: Sequence[float] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The parameter vector and the lower bounds ``lbg`` (inactive slots switched off)."""
+        cfg, N = self.config, self.N
+        if len(ellipses) > self._ne or len(polygons) > self._npoly:
+            raise ValueError(
+                f"this NMPC was built with {self._ne} ellipse and {self._npoly} polygon slots; "
+                f"got {len(ellipses)} ellipses and {len(polygons)} polygons — build it with "
+                "more slots (NMPCConfig.n_ellipse_slots / n_polygon_slots)"
+            )
+        p = np.zeros(self.n_p)
+        lbg = self._lbg.copy()
+        ix = self._p_index
+        p[ix["x0"]] = np.asarray(x0, dtype=float)
+        p[ix["goal"]] = np.asarray(goal, dtype=float)[:2]
+        ref = np.asarray(reference, dtype=float)
+        if ref.shape != (N + 1, self.nx):
+            raise ValueError(f"reference must have shape ({N + 1}, {self.nx}), got {ref.shape}")
+        p[ix["ref"]] = ref.T.ravel(order="F")  # column k is the state at step k
+        p[ix["u_prev"]] = np.asarray(u_prev, dtype=float)
+        if weights is None:
+            weights = tuple(float(getattr(cfg, name)) for name in _WEIGHTS)
+        elif len(weights) == len(_WEIGHTS) - 1:  # (w_ref, w_goal, w_u, w_du)
+            weights = (*weights, cfg.slack_penalty)
+        p[ix["weights"]] = np.asarray(weights, dtype=float)
+        A, b = _pad_halfspaces(drivable.A, drivable.b, self._md)
+        p[ix["drivable_A"]] = A.ravel(order="F")
+        p[ix["drivable_b"]] = b
+        for j in range(self._ne):
+            self._ellipse_parameters(j, ellipses[j] if j < len(ellipses) else None, p, lbg)
+        for j in range(self._npoly):
+            self._polygon_parameters(j, polygons[j] if j < len(polygons) else None, p, lbg)
+        return p, lbg
+
+    def _distance_rows(self, prefix: str) -> np.ndarray:
+        return np.concatenate(
+            [self._g_index[f"{prefix}_{k}/distance"] for k in range(1, self.N + 1)]
+        )
+
+    def _ellipse_parameters(
+        self, j: int, slot: EllipseSlot | None, p: np.ndarray, lbg: np.ndarray
+    ) -> None:
+        N, ix = self.N, self._p_index
+        if slot is None:
+            p[ix[f"e{j}_mean"]] = 1e3
+            p[ix[f"e{j}_cov"]] = np.tile([1.0, 0.0, 1.0], N)
+            lbg[self._distance_rows(f"e{j}")] = -np.inf
+            return
+        means = np.asarray(slot.means, dtype=float)
+        covs = np.asarray(slot.covs, dtype=float)
+        if means.shape != (N, 2) or covs.shape != (N, 2, 2):
+            raise ValueError(
+                f"ellipse slot {j}: means must be ({N}, 2) and covs ({N}, 2, 2), got "
+                f"{means.shape} and {covs.shape}"
+            )
+        p[ix[f"e{j}_mean"]] = means.ravel()
+        p[ix[f"e{j}_cov"]] = np.column_stack((covs[:, 0, 0], covs[:, 0, 1], covs[:, 1, 1])).ravel()
+        p[ix[f"e{j}_kappa"]] = slot.kappa
+        p[ix[f"e{j}_dmin"]] = slot.d_min
+
+    def _polygon_parameters(
+        self, j: int, poly: PolygonSlot | None, p: np.ndarray, lbg: np.ndarray
+    ) -> None:
+        ix = self._p_index
+        if poly is None:
+            A, b = _pad_halfspaces(np.array([[1.0, 0.0]]), np.array([-1e3]), self._mo)
+            p[ix[f"p{j}_A"]] = A.ravel(order="F")
+            p[ix[f"p{j}_b"]] = b
+            lbg[self._distance_rows(f"p{j}")] = -np.inf
+            return
+        if poly.A.shape[0] > self._mo:
+            raise ValueError(
+                f"polygon slot {j} has {poly.A.shape[0]} faces; this NMPC was built for at "
+                f"most {self._mo} (NMPCConfig.polygon_faces)"
+            )
+        A, b = _pad_halfspaces(poly.A, poly.b, self._mo)
+        p[ix[f"p{j}_A"]] = A.ravel(order="F")
+        p[ix[f"p{j}_b"]] = b
+        p[ix[f"p{j}_center"]] = np.asarray(poly.centers, dtype=float).ravel()
+        covs = np.asarray(poly.covs, dtype=float)
+        p[ix[f"p{j}_cov"]] = np.column_stack((covs[:, 0, 0], covs[:, 0, 1], covs[:, 1, 1])).ravel()
+        p[ix[f"p{j}_kappa"]] = poly.kappa
+        p[ix[f"p{j}_dmin"]] = poly.d_min
+
+    # ------------------------------------------------------------------------ warm starts
+    def initial_guess(
+        self,
+        states: np.ndarray,
+        controls: np.ndarray,
+        ellipses: Sequence[EllipseSlot | None] = (),
+        polygons: Sequence[PolygonSlot | None] = (),
+        static_polygons: Sequence[Polygon | None] = (),
+    ) -> np.ndarray:
+        """A primal guess from a state/control trajectory with geometric dual guesses
+        (slacks start at zero)."""
+        w = np.zeros(self.n_w)
+        for k in range(self.N + 1):
+            w[self._w_index[f"x{k}"]] = states[k]
+        for k in range(self.N):
+            w[self._w_index[f"u{k}"]] = controls[k]
+        for j in range(self._ne):
+            slot = ellipses[j] if j < len(ellipses) else None
+            for k in range(1, self.N + 1):
+                lam, mu = self._ellipse_guess(slot, states[k][:3], k - 1)
+                w[self._w_index[f"e{j}_lam{k}"]] = lam
+                w[self._w_index[f"e{j}_mu{k}"]] = mu
+        for j in range(self._npoly):
+            poly = polygons[j] if j < len(polygons) else None
+            if poly is None:
+                continue
+            shape = static_polygons[j] if j < len(static_polygons) else None
+            for k in range(1, self.N + 1):
+                lam, mu = self._polygon_guess(poly, shape, states[k][:3], k - 1)
+                w[self._w_index[f"p{j}_lam{k}"]] = lam
+                w[self._w_index[f"p{j}_mu{k}"]] = mu
+        return w
+
+    def _ellipse_guess(
+        self, slot: EllipseSlot | None, pose: np.ndarray, row: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if slot is None:
+            return np.zeros(2), np.zeros(self._mg)
+        S = slot.kappa**2 * slot.covs[row]
+        try:
+            obst = Ellipse(slot.means[row], S + 1e-12 * np.eye(2))
+            return ellipse_dual_guess(self._guess_body, pose, obst)
+        except ValueError:
+            return ellipse_dual_guess(self._guess_body, pose, mean=slot.means[row])
+
+    def _polygon_guess(
+        self, poly: PolygonSlot, shape: Polygon | None, pose: np.ndarray, row: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        world = shape
+        if world is None:
+            world = Polygon.from_halfspaces(poly.A, poly.b + poly.A @ poly.centers[row])
+        lam, mu = polygon_dual_guess(self._guess_body, pose, world)
+        # the world polygon may order its faces differently: match by normal
+        order = np.argmax(world.A @ np.asarray(poly.A, dtype=float).T, axis=1)
+        lam_full = np.zeros(self._mo)
+        np.add.at(lam_full, order, lam)
+        return lam_full, mu
+
+    def shift(self, vec: np.ndarray, kind: str) -> np.ndarray:
+        """Shift a primal (``kind="w"``) or constraint-multiplier (``"g"``) vector one step.
+
+        Stage k takes stage k+1's values; the last stage keeps its own. The initial state and
+        state 0 are left for the caller to overwrite.
+        """
+        if kind not in ("w", "g"):
+            raise ValueError(f"kind must be 'w' or 'g', got {kind!r}")
+        out = vec.copy()
+        index = self._w_index if kind == "w" else self._g_index
+        groups = self._w_groups if kind == "w" else self._g_groups
+        for names in groups.values():
+            for a, b in itertools.pairwise(names):
+                out[index[a]] = vec[index[b]]
+        return out
+
+    # ------------------------------------------------------------------------ solve
+    def solve(
+        self,
+        p: np.ndarray,
+        lbg: np.ndarray,
+        w0: np.ndarray,
+        lam_g0: np.ndarray | None = None,
+        lam_x0: np.ndarray | None = None,
+    ) -> PlanResult:
+        """Solve once from the primal guess ``w0`` (and multipliers, when given)."""
+        args: dict[str, Any] = {
+            "x0": w0,
+            "p": p,
+            "lbx": self._lbw,
+            "ubx": self._ubw,
+            "lbg": lbg,
+            "ubg": self._ubg,
+        }
+        solver = self._solver
+        if lam_g0 is not None and lam_x0 is not None and self._solver_warm is not None:
+            args["lam_g0"] = lam_g0
+            args["lam_x0"] = lam_x0
+            solver = self._solver_warm
+        t0 = time.perf_counter()
+        sol = solver(**args)
+        ms = 1e3 * (time.perf_counter() - t0)
+        stats = solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        w = np.asarray(sol["x"]).ravel()
+        ok = bool(stats.get("success", False)) or status in SUCCESS_STATUSES
+        if not np.all(np.isfinite(w)):
+            ok = False
+        return PlanResult(
+            success=ok,
+            status=status,
+            iterations=int(stats.get("iter_count", -1)),
+            solve_ms=ms,
+            states=self.states_of(w),
+            controls=self.controls_of(w),
+            cost=float(sol["f"]),
+            w=w,
+            lam_g=np.asarray(sol["lam_g"]).ravel(),
+            lam_x=np.asarray(sol["lam_x"]).ravel(),
+            slack=self.slack_of(w) if np.all(np.isfinite(w)) else math.inf,
+            cap_hit=status == CAP_STATUS,
+        )
+
+
+def _pad_halfspaces(A: np.ndarray, b: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pad ``A o ≤ b`` to ``rows`` rows with redundant faces.
+
+    Each extra row repeats the last face moved ``_PAD_OFFSET`` outwards: it leaves the set
+    unchanged, and its dual multiplier is strictly worse than the face it copies, so the dual
+    optimum stays unique (an exact duplicate would leave a flat direction that slows IPOPT).
+    """
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if A.shape[0] > rows:
+        raise ValueError(f"{A.shape[0]} half-spaces do not fit in {rows} rows")
+    if A.shape[0] < rows:
+        extra = rows - A.shape[0]
+        A = np.vstack([A, np.repeat(A[-1:], extra, axis=0)])
+        b = np.concatenate([b, np.repeat(b[-1:] + _PAD_OFFSET, extra)])
+    return A, b

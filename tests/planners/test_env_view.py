@@ -1,0 +1,94 @@
+"""The one boundary to environments: a plain env, Gymnasium vector envs and SB3 VecEnvs.
+
+Policies built on an SB3 ``SubprocVecEnv`` (2 workers) and on Gymnasium's ``AsyncVectorEnv``
+ask only for attributes every raltper_gym env defines (a missing one would kill a
+``SubprocVecEnv`` worker), and run whole episodes there.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401  (registers the ids)
+from planners import DiskPolicy, NominalMPCPolicy, RaltperPolicy
+from planners.env_view import env_view
+
+#: a short lane (goal 12 m ahead) so that two episodes per policy stay quick
+CONFIG = {"goal_distance": 12.0}
+POLICIES = (RaltperPolicy, DiskPolicy, NominalMPCPolicy)
+
+
+def _make() -> gym.Env[Any, Any]:
+    return gym.make("RaltperLane-v0", config=CONFIG)
+
+
+def test_view_of_a_plain_env() -> None:
+    env = _make()
+    view = env_view(env)
+    assert (view.num_envs, view.is_vector, view.env_id) == (1, False, "RaltperLane-v0")
+    assert view.preset_name == "paper" and view.config["goal_distance"] == 12.0
+    env.reset(seed=3)
+    assert view.scenario(0) is env.unwrapped.scenario  # type: ignore[attr-defined]
+    with pytest.raises(IndexError):
+        view.scenario(1)
+
+
+def test_view_refuses_what_is_not_a_raltper_env() -> None:
+    with pytest.raises(TypeError, match="raltper_gym environment"):
+        env_view(gym.make("CartPole-v1"))
+    with pytest.raises(TypeError, match="Gymnasium env"):
+        env_view(object())
+
+
+def test_sb3_subproc_vec_env_evaluates_every_mpc_policy() -> None:
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = SubprocVecEnv([lambda: Monitor(_make()) for _ in range(2)], start_method="fork")
+    try:
+        view = env_view(venv)
+        assert (view.num_envs, view.is_vector, view.env_id) == (2, True, "RaltperLane-v0")
+        for cls in POLICIES:
+            policy = cls.from_env(venv)
+            assert policy.n_envs == 2
+            rewards, lengths = evaluate_policy(
+                policy, venv, n_eval_episodes=2, return_episode_rewards=True
+            )
+            assert len(rewards) == 2 and all(n > 10 for n in lengths), cls.__name__
+            assert all(np.isfinite(rewards))
+            assert all(info for info in policy.last_info)
+        # the workers survived every call above
+        assert venv.get_attr("planner_preset") == ["paper", "paper"]
+    finally:
+        venv.close()
+
+
+def test_gymnasium_async_vector_env_runs_episodes() -> None:
+    venv = gym.vector.AsyncVectorEnv([_make, _make])
+    try:
+        view = env_view(venv)
+        assert (view.num_envs, view.is_vector) == (2, True)
+        for cls in POLICIES:
+            policy = cls.from_env(venv)
+            obs, _ = venv.reset(seed=[0, 1])
+            start = np.ones(2, dtype=bool)
+            finished = np.zeros(2, dtype=int)
+            for _ in range(2 * 300 + 10):  # the disk does not fit the lane: it waits
+                action, _ = policy.predict(obs, episode_start=start)
+                obs, _, term, trunc, _ = venv.step(action)
+                done = np.logical_or(term, trunc)
+                # next-step autoreset: the step after `done` returns the reset observation
+                start = done.copy()
+                finished += done
+                assert all(info["plan"].shape[1] == 3 for info in policy.last_info)
+                if np.all(finished >= 2):
+                    break
+            assert np.all(finished >= 2), (cls.__name__, finished)
+    finally:
+        venv.close()
