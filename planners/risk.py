@@ -1,4 +1,4 @@
-"""Gaussian risk regions: α → κ, risk ellipses and risk allocation (MATH.md 1, 2, 5).
+"""Gaussian risk regions: α → κ, risk ellipses and risk allocation (docs/math.md 1, 2, 5).
 
 An obstacle centre ``o ~ N(μ, Σ)``. Requiring ``dist(E, {o : (o−μ)ᵀ Σ⁻¹ (o−μ) ≤ κ²}) ≥ d_min``
 bounds the probability of a collision at that step by α, with

@@ -9,11 +9,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planners.layered import LayeredConfig
+
 __all__ = ["HybridAStarConfig", "HybridAStarResult"]
 
 
 @dataclass
-class HybridAStarConfig:
+class HybridAStarConfig(LayeredConfig):
     """Settings of :class:`HybridAStar`. Lengths in metres, angles in radians, times in seconds."""
 
     xy_resolution: float = 0.5

@@ -93,6 +93,25 @@ class CommonEnvMixin:
             "label": label,
         }
 
+    @property
+    def render_overlay(self) -> tuple[Any, ...] | None:
+        """The current overlay as ``(plan, ellipses, label)``, or None when there is none.
+
+        Settable, so that a vector env's ``set_attr("render_overlay", [...])`` gives every
+        sub-env its own overlay: assign a ``(plan, ellipses, label)`` tuple, or None to clear.
+        """
+        o = getattr(self, "_overlay", {})
+        if not o:
+            return None
+        return (o.get("plan"), o.get("ellipses", ()), o.get("label"))
+
+    @render_overlay.setter
+    def render_overlay(self, value: tuple[Any, ...] | None) -> None:
+        if value is None:
+            self.set_render_overlay()
+        else:
+            self.set_render_overlay(*value)
+
     def _render_disabled(self) -> bool:
         """True (with Gymnasium's usual warning) when the env was made without a render_mode."""
         if self.render_mode is None:
