@@ -216,12 +216,11 @@ def run_episode(
         env = _make_env(env_id, env_config)
         base = env.unwrapped
         dt = float(getattr(base, "dt", dt))
-        config = _mpc_config(policy_kwargs) if policy_name in MPC_POLICIES else None
+        config = dict(policy_kwargs) if policy_kwargs and policy_name in MPC_POLICIES else None
         policy = make_policy(policy_name, env, config=config, seed=int(seed))
         is_mpc = callable(getattr(policy, "stats", None))
         if policy_name in RISK_POLICIES:
-            env_alpha = getattr(base, "config", {}).get("alpha", math.nan)
-            row["alpha"] = float(config.alpha if config and config.alpha is not None else env_alpha)
+            row["alpha"] = float(policy.config.alpha)  # resolved: the user's, else the env's
         space = env.action_space
         low = np.asarray(getattr(space, "low", -np.inf), dtype=float)
         high = np.asarray(getattr(space, "high", np.inf), dtype=float)
