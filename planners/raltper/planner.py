@@ -1,33 +1,72 @@
 """The RALTPER loop for one env: track → predict → risk regions → NMPC → u₀ (paper Algorithm 1).
 
-:class:`RaltperPlanner` drives one environment (one scenario at a time);
-:class:`~planners.raltper.policy.RaltperPolicy` wraps one planner per environment index behind
-SB3's ``predict``.
+One control cycle of :meth:`RaltperPlanner.act`:
+
+1. read the ego pose and the goal (a far goal becomes a local target);
+2. track and predict the dynamic obstacles (:mod:`planners.raltper.tracking`);
+3. take the reference (the Hybrid A* path, or the previous plan shifted) and a warm start;
+4. solve the NMPC (soft constraints: feasible by construction, the slack reported);
+5. decide what to execute (:mod:`planners.raltper.safety`, docs/math.md 8): a plan that
+   meets every constraint (no slack, and the exact-geometry check passes) runs only if braking
+   from its next state keeps the risk constraints against the current predictions over the
+   contingency horizon; otherwise, if braking from *now* is verified, the planner brakes
+   (it declines to enter a manoeuvre the predictions cannot support: it waits). A solve
+   without a feasible plan runs the verified braking contingency, else the previous plan
+   shifted (if it still passes), else the least-violating soft plan, else a plain brake;
+6. watch progress (a stall re-seeds the search).
+
+:class:`~planners.raltper.policy.RaltperPolicy` wraps one planner per environment index
+behind SB3's ``predict``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import time
+import warnings
 from dataclasses import fields, replace
 from typing import Any, Literal
 
 import numpy as np
 
-from planners.hybrid_astar import HybridAStar
 from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PlanResult, PolygonSlot
-from planners.prediction import MultiObstacleTracker, make_tracker
 from planners.raltper.config import RaltperConfig
-from planners.risk import allocate_alpha, check_alpha, kappa
-from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
-from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance, wrap_angle
+from planners.raltper.reference import ReferencePath, local_target, unwrap_from
+from planners.raltper.safety import Contingency, ProgressWatchdog, SafetyCheck, continuation
+from planners.raltper.tracking import CycleObstacles, ObstacleTracks
+from planners.risk import allocate_alpha, check_alpha
+from raltper_gym.dynamics import VehicleModel
+from raltper_gym.envs.observation import EGO, GOAL
+from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, wrap_angle
 from raltper_gym.scenarios import Scenario
 
-__all__ = ["RaltperPlanner"]
+__all__ = ["STATS_KEYS", "RaltperPlanner"]
+
+
+def slot_means(slot: EllipseSlot | PolygonSlot) -> np.ndarray:
+    """The predicted centres of a slot, ``(steps, 2)``."""
+    return np.asarray(slot.means if isinstance(slot, EllipseSlot) else slot.centers)
+
+
+#: the counts of :attr:`RaltperPlanner.stats` (one episode; the evaluation sums them)
+STATS_KEYS = (
+    "solves",  # NMPC solves
+    "failures",  # solves without a feasible plan (slack, solver failure or exact check)
+    "fallbacks",  # steps that ran something else than a solved plan after a failure
+    "contingencies",  # steps that ran the verified braking contingency
+    "waits",  # feasible plans declined: braking from their next state was not verified
+    "unverified",  # plans run although no braking contingency could be verified
+    "check_failures",  # solved plans the exact-geometry check rejected
+    "cap_hits",  # solves the CPU safety cap stopped
+    "stalls",  # progress-watchdog stalls
+    "replans",  # Hybrid A* searches
+    "dropouts",  # non-finite obstacle measurements treated as not observed
+)
 
 
 # ------------------------------------------------------------------------------- problem cache
 _PROBLEMS: dict[tuple[Any, ...], NMPCProblem] = {}
+_SLOW_WARNED: set[int] = set()
 
 
 def _problem(model: VehicleModel, footprint: Polygon | Disk, cfg: NMPCConfig) -> NMPCProblem:
@@ -45,12 +84,6 @@ def _problem(model: VehicleModel, footprint: Polygon | Disk, cfg: NMPCConfig) ->
     return _PROBLEMS[key]
 
 
-def _unwrap_from(reference: float, angles: np.ndarray) -> np.ndarray:
-    """``angles`` unwrapped into a continuous sequence starting near ``reference``."""
-    out = np.unwrap(np.asarray(angles, dtype=float))
-    return out + 2 * math.pi * np.round((reference - out[0]) / (2 * math.pi))
-
-
 class RaltperPlanner:
     """The RALTPER loop for one environment (one scenario at a time)."""
 
@@ -65,7 +98,6 @@ class RaltperPlanner:
         dynamic_shape: Literal["disk", "box"] = "disk",
         measurement_noise_std: float | None = None,
     ) -> None:
-        self._cycle_kappa = 0.0
         self.model = model
         self.config = cfg = config or RaltperConfig()
         self.alpha = check_alpha(cfg.alpha if cfg.alpha is not None else alpha)
@@ -75,15 +107,9 @@ class RaltperPlanner:
         self.dynamic_shape = dynamic_shape
         self._measurement_std = measurement_noise_std
         self.N = int(cfg.horizon)
+        self.M = cfg.contingency_horizon if cfg.contingency else self.N
         self.scenario = scenario
-        self.stats = {
-            "fallbacks": 0,
-            "stalls": 0,
-            "replans": 0,
-            "solves": 0,
-            "failures": 0,
-            "cap_hits": 0,
-        }
+        self.stats = dict.fromkeys(STATS_KEYS, 0)
         self.reset(scenario)
 
     # ------------------------------------------------------------------ episode setup
@@ -94,14 +120,14 @@ class RaltperPlanner:
         sc, cfg = self.scenario, self.config
         self.dt = float(sc.dt)
         fp = sc.footprint
+        plan_footprint = fp
         if cfg.footprint == "disk":
             radius = float(np.max(np.hypot(fp.vertices[:, 0], fp.vertices[:, 1])))
             self.footprint: Polygon | Disk = Disk(np.zeros(2), radius)
             n = 32
-            self._plan_footprint = Polygon.regular(n, radius / math.cos(math.pi / n))
+            plan_footprint = Polygon.regular(n, radius / math.cos(math.pi / n))
         else:
             self.footprint = fp
-            self._plan_footprint = fp
         #: why no plan can exist in this scenario (then every step brakes without solving)
         self.infeasible: str | None = None
         if isinstance(self.footprint, Disk):
@@ -115,17 +141,15 @@ class RaltperPlanner:
         if cfg.reference == "auto":
             self._reference_mode = "path" if sc.static_obstacles else "previous"
         self._static_polygons = [s for s in sc.static_obstacles if isinstance(s, Polygon)]
-        self._static_ellipses = [s for s in sc.static_obstacles if not isinstance(s, Polygon)]
+        static_ellipses = [s for s in sc.static_obstacles if not isinstance(s, Polygon)]
         n_faces = max([p.A.shape[0] for p in self._static_polygons], default=4)
         boxes = self.dynamic_shape == "box"
-        self._n_dyn_ellipses = 0 if boxes else self.n_dynamic
-        self._n_dyn_polygons = self.n_dynamic if boxes else 0
         nmpc_cfg = replace(
             cfg.nmpc,
             horizon=self.N,
             dt=self.dt,
-            n_ellipse_slots=len(self._static_ellipses) + self._n_dyn_ellipses,
-            n_polygon_slots=len(self._static_polygons) + self._n_dyn_polygons,
+            n_ellipse_slots=len(static_ellipses) + (0 if boxes else self.n_dynamic),
+            n_polygon_slots=len(self._static_polygons) + (self.n_dynamic if boxes else 0),
             polygon_faces=max(cfg.nmpc.polygon_faces, n_faces),
             drivable_faces=max(cfg.nmpc.drivable_faces, sc.drivable.A.shape[0]),
         )
@@ -133,19 +157,31 @@ class RaltperPlanner:
         self._poly_slots = [
             PolygonSlot.static(p, self.N, cfg.static_margin) for p in self._static_polygons
         ]
-        self._static_ellipse_slots = [self._static_ellipse_slot(s) for s in self._static_ellipses]
-        self._astar_instance: HybridAStar | None = None
-        self.tracks = MultiObstacleTracker(self._make_tracker, by_index=True, factory_takes_id=True)
-        self._birth_options: dict[int, dict[str, Any]] = {}
-        #: the obstacle id each slot's track belongs to (observation key "obstacles_id")
-        self._slot_ids: dict[int, int] = {}
+        self._static_ellipse_slots = [self._static_ellipse_slot(s) for s in static_ellipses]
+        self.reference = ReferencePath(self.model, sc, cfg, plan_footprint, self.N, self.dt)
+        self.obstacles = ObstacleTracks(
+            cfg,
+            sc,
+            self.dt,
+            self.n_dynamic,
+            self.dynamic_shape,
+            self._measurement_std,
+            self._step_alpha,
+        )
+        self.safety = SafetyCheck(sc, self.footprint, cfg.static_margin)
+        self.watchdog = ProgressWatchdog(cfg.stall_time_s, cfg.stall_progress_m, sc.goal_tolerance)
         self._prev: PlanResult | None = None
+        self._stored: Contingency | None = None
         self._u_prev = np.zeros(self.model.nu)
-        self._path: np.ndarray | None = None
         self._seed_from_path = True
-        self._progress: list[tuple[float, float]] = []
+        self._checked_input = False
         self._t = 0.0
         self.last_info: dict[str, Any] = {}
+
+    @property
+    def tracks(self) -> Any:
+        """The multi-obstacle tracker of the episode."""
+        return self.obstacles.tracks
 
     def _static_ellipse_slot(self, shape: Shape) -> EllipseSlot:
         if isinstance(shape, Disk):
@@ -160,149 +196,93 @@ class RaltperPlanner:
             np.tile(c, (self.N, 1)), np.tile(S, (self.N, 1, 1)), 1.0, self.config.static_margin
         )
 
-    def _pedestrian_prior(self, slot: int) -> tuple[float, float, float, dict[str, Any]]:
-        """(radius, process σ, measurement σ, tracker options) for a dynamic slot."""
-        peds = self.scenario.pedestrians
-        opts = dict(self.config.tracker_options)
-        if slot < len(peds):
-            p = peds[slot]
-            if self.config.tracker == "kf":
-                opts.setdefault("lateral_reversion", p.lateral_reversion)
-                opts.setdefault("lateral_reference", p.lateral_reference)
-                opts.setdefault("initial_velocity", (p.speed, 0.0))
-            return p.radius, p.process_noise_std, p.measurement_noise_std, opts
-        r = 0.1 if self._measurement_std is None else self._measurement_std
-        q = self.config.obstacle_process_std
-        if self.dynamic_shape == "box":  # cars: speed changes dominate the motion noise
-            if self.config.tracker == "kf":
-                opts.setdefault("velocity_std", 0.2)
-            return 0.0, 0.1 if q is None else q, max(r, 1e-3), opts
-        return self.config.obstacle_radius, 0.05 if q is None else q, max(r, 1e-3), opts
+    def _step_alpha(self, n_observed: int) -> float:
+        """The α of each chance constraint: per step and obstacle (paper), split over the
+        horizon and the slots (``risk_allocation="horizon"``), or the risk budget β split over
+        the horizon and the ``n_observed`` obstacles (Boole, docs/math.md 5)."""
+        cfg = self.config
+        if cfg.risk_budget is not None:
+            return float(cfg.risk_budget) / (self.N * max(1, n_observed))
+        return allocate_alpha(self.alpha, self.N, max(1, self.n_dynamic), cfg.risk_allocation)
 
-    def _make_tracker(self, measurement: np.ndarray, slot: int) -> Any:
-        _, q, r, opts = self._pedestrian_prior(slot)
-        opts = {**opts, **self._birth_options.get(slot, {})}
-        return make_tracker(self.config.tracker, measurement, self.dt, r, q, **opts)
-
-    @property
-    def _astar(self) -> HybridAStar:
-        """The Hybrid A* of this scenario, built on first use (its grids cost ~10 ms)."""
-        if self._astar_instance is None:
-            sc = replace(self.scenario, footprint=self._plan_footprint)
-            self._astar_instance = HybridAStar.from_scenario(sc, self.config.astar)
-        return self._astar_instance
-
-    # ------------------------------------------------------------------ reference path
-    def _search_path(self, pose: np.ndarray) -> np.ndarray:
-        self.stats["replans"] += 1
-        if self.scenario.static_obstacles:
-            start = [float(v) for v in pose[:3]]
-            approach = self._approach_path(pose)
-            if approach is not None:
-                res = self._astar.plan(start, [float(v) for v in approach[0]])
-                if res.success and len(res.path) >= 2:
-                    return np.vstack([np.asarray(res.path, dtype=float), approach[1:]])
-            res = self._astar.plan(start, [float(v) for v in self.scenario.goal])
-            if res.success and len(res.path) >= 2:
-                return np.asarray(res.path, dtype=float)
-        # an empty map (or no path): the straight line to the goal is the search's answer
-        # no path: a straight line to the goal keeps the NMPC well posed; it will brake if blocked
-        g = np.asarray(self.scenario.goal, dtype=float)
-        n = max(2, int(np.hypot(*(g[:2] - pose[:2])) / 0.1))
-        xy = np.linspace(pose[:2], g[:2], n)
-        th = np.full(n, math.atan2(g[1] - pose[1], g[0] - pose[0]))
-        return np.column_stack((xy, th))
-
-    def _approach_path(self, pose: np.ndarray) -> np.ndarray | None:
-        """The straight ``goal_approach_m`` into the goal pose (its first pose is where the
-        search should end), or None: no approach set, no goal heading, the ego already on
-        the approach line's last stretch, or the straight motion not free."""
-        length = self.config.goal_approach_m
-        g = np.asarray(self.scenario.goal, dtype=float).reshape(-1)
-        if length <= 0.0 or g.size < 3:
-            return None
-        e = np.array([math.cos(float(g[2])), math.sin(float(g[2]))])
-        if float(np.hypot(*(g[:2] - pose[:2]))) <= length:
-            return None
-        pre = g[:2] - length * e
-        if not self._astar.checker.motion_free(
-            float(pre[0]), float(pre[1]), float(g[2]), 0.0, length, self.config.astar.collision_step
-        ):
-            return None
-        n = max(2, math.ceil(length / self.config.astar.path_resolution) + 1)
-        xy = pre + np.linspace(0.0, length, n)[:, None] * e
-        return np.column_stack((xy, np.full(n, float(g[2]))))
-
-    def _path_reference(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """N+1 states along the Hybrid A* path from the point closest to ``x0``, and controls."""
-        assert self._path is not None
-        path = self._path
-        v_ref = self.config.reference_speed or 0.8 * float(self.model.control_upper[0])
-        if isinstance(self.model, KinematicBicycle):
-            v_ref = self.config.reference_speed or max(float(x0[3]), 1.0)
-        seg = np.hypot(*np.diff(path[:, :2], axis=0).T)
-        s = np.concatenate([[0.0], np.cumsum(seg)])
-        i0 = int(np.argmin(np.hypot(path[:, 0] - x0[0], path[:, 1] - x0[1])))
-        targets = s[i0] + v_ref * self.dt * np.arange(self.N + 1)
-        targets = np.minimum(targets, s[-1])
-        xs = np.interp(targets, s, path[:, 0])
-        ys = np.interp(targets, s, path[:, 1])
-        th = _unwrap_from(float(x0[2]), path[:, 2])
-        ths = np.interp(targets, s, th)
-        states = np.zeros((self.N + 1, self.model.nx))
-        states[:, 0], states[:, 1], states[:, 2] = xs, ys, ths
-        states[0, :3] = x0[:3]
-        controls = np.zeros((self.N, self.model.nu))
-        ds = np.diff(targets)
-        if isinstance(self.model, DifferentialDrive):
-            controls[:, 0] = ds / self.dt
-            controls[:, 1] = np.diff(ths) / self.dt
-        elif isinstance(self.model, KinematicBicycle):
-            # reverse segments of a Hybrid A* path (travel against the heading) go backwards
-            step = np.diff(path[:, :2], axis=0)
-            fwd = step[:, 0] * np.cos(path[:-1, 2]) + step[:, 1] * np.sin(path[:-1, 2])
-            sign = np.where(fwd < 0.0, -1.0, 1.0) if len(fwd) else np.ones(1)
-            seg_of = np.clip(np.searchsorted(s, targets[1:], side="left") - 1, 0, len(sign) - 1)
-            v = np.concatenate([[float(x0[3])], sign[seg_of] * ds / self.dt])
-            states[:, 3] = v
-            controls[:, 0] = np.diff(v) / self.dt
-        controls = np.clip(controls, self.model.control_lower, self.model.control_upper)
-        return states, controls
-
-    # ------------------------------------------------------------------ one control step
-    def act(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, Any]]:
-        """The control for one (unbatched) observation, with diagnostics."""
-        _cfg, _N = self.config, self.N
-        ego = np.asarray(obs["ego"], dtype=float)
+    # ------------------------------------------------------------------ input checks
+    def _state_of(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        ego = np.asarray(obs[EGO], dtype=float)
         if not np.all(np.isfinite(ego)):
             raise ValueError(f"observation 'ego' must be finite, got {ego.tolist()}")
+        goal = np.asarray(obs.get(GOAL, self.scenario.goal), dtype=float)
+        if not np.all(np.isfinite(goal)):
+            raise ValueError(f"observation 'goal' must be finite, got {goal.tolist()}")
+        if not self._checked_input:
+            self._check_fits_scenario(ego, goal)
+            self._checked_input = True
         x0 = np.zeros(self.model.nx)
         x0[: ego.size] = ego[: self.model.nx]
         if self._prev is not None:  # keep θ continuous with the previous plan
             th_prev = float(self._prev.states[1, 2])
             x0[2] = th_prev + wrap_angle(float(x0[2]) - th_prev)
-        goal = np.asarray(obs.get("goal", self.scenario.goal), dtype=float)
-        if not np.all(np.isfinite(goal)):
-            raise ValueError("observation 'goal' must be finite")
-        target = self._local_target(x0, goal)
+        return x0, goal
 
-        # 1. track and predict the dynamic obstacles
-        slots, preds, radii = self._dynamic_slots(obs)
+    def _check_fits_scenario(self, ego: np.ndarray, goal: np.ndarray) -> None:
+        """``ValueError`` when the first observation of an episode cannot come from the
+        scenario the planner was given: the goal outside its drivable area, or the ego
+        farther outside it than one control step could carry a footprint corner."""
+        area = self.scenario.drivable
+        tol = self.scenario.goal_tolerance
+        if np.max(area.A @ goal[:2] - area.b) > tol:
+            raise ValueError(
+                f"the observation does not match the env this policy was built for: its goal "
+                f"{np.round(goal[:2], 2).tolist()} lies outside the scenario's drivable area "
+                f"(bounds {np.round(self.scenario.bounds, 2).tolist()}); build the policy with "
+                "from_env(env) on the env it acts in"
+            )
+        reach = float(np.max(np.hypot(*self.scenario.footprint.vertices.T)))
+        reach += float(np.max(np.abs(self.model.control_upper))) * self.dt + 0.5
+        if np.max(area.A @ ego[:2] - area.b) > reach:
+            raise ValueError(
+                f"the observation does not match the env this policy was built for: the ego "
+                f"at {np.round(ego[:2], 2).tolist()} is outside the scenario's drivable area; "
+                "build the policy with from_env(env) on the env it acts in"
+            )
+
+    # ------------------------------------------------------------------ one control step
+    def act(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, Any]]:
+        """The control for one (unbatched) observation, with diagnostics."""
+        x0, goal = self._state_of(obs)
+        target = local_target(
+            x0, goal, self.config.local_target_distance, self.config.local_target_past_goal
+        )
+        obstacles = self.obstacles.update(obs, self.N, self.M)
+        self.stats["dropouts"] += obstacles.dropouts
         if self.infeasible is not None:
-            return self._infeasible_step(x0, preds, radii)
+            return self._infeasible_step(x0, obstacles)
+        res = self._solve(x0, target, obstacles)
+        u, plan, controls, decision = self._decide(x0, res, obstacles)
+        self._u_prev = u.copy()
+        stalled = self.watchdog(self._t, float(np.hypot(*(x0[:2] - goal[:2]))))
+        if stalled:
+            self.stats["stalls"] += 1
+            self._seed_from_path = True
+            self.reference.path = None
+        info = self._info(res, obstacles, plan, controls, decision, stalled)
+        self._t += self.dt
+        self.last_info = info
+        return u, info
+
+    def _solve(self, x0: np.ndarray, target: np.ndarray, obstacles: CycleObstacles) -> PlanResult:
         if self.dynamic_shape == "box":
             ell_slots: list[EllipseSlot | None] = list(self._static_ellipse_slots)
-            poly_slots: list[PolygonSlot | None] = [*self._poly_slots, *slots]
+            poly_slots: list[PolygonSlot | None] = [*self._poly_slots, *obstacles.slots]  # type: ignore[list-item]
         else:
-            ell_slots = [*self._static_ellipse_slots, *slots]
+            ell_slots = [*self._static_ellipse_slots, *obstacles.slots]  # type: ignore[list-item]
             poly_slots = list(self._poly_slots)
         shapes: list[Polygon | None] = [*self._static_polygons]
         shapes += [None] * (len(poly_slots) - len(shapes))
-
-        # 2. reference and warm start
-        if self._path is None or self._seed_from_path:
-            self._path = self._search_path(x0)
-        ref_states, ref_controls = self._path_reference(x0)
+        # reference and warm start
+        if self.reference.path is None or self._seed_from_path:
+            self.reference.search(x0)
+            self.stats["replans"] += 1
+        ref_states, ref_controls = self.reference.sample(x0)
         if self._prev is None or self._seed_from_path:
             reference = ref_states
             w0 = self.problem.initial_guess(ref_states, ref_controls, ell_slots, poly_slots, shapes)
@@ -317,13 +297,11 @@ class RaltperPlanner:
             lam_g0 = self.problem.shift(prev.lam_g, "g")
             lam_x0 = self.problem.shift(prev.lam_x, "w")
         reference = reference.copy()
-        reference[:, 2] = _unwrap_from(float(x0[2]), reference[:, 2])
-
-        # 3. solve
+        reference[:, 2] = unwrap_from(float(x0[2]), reference[:, 2])
         p, lbg = self.problem.parameters(
             x0, target, reference, self._u_prev, self.scenario.drivable, ell_slots, poly_slots
         )
-        #: what this cycle's NLP was given (for diagnostics and the naive-rebuild benchmark)
+        #: what this cycle's NLP was given (for diagnostics and the benchmarks)
         self.last_inputs = {
             "x0": x0,
             "goal": target,
@@ -331,79 +309,198 @@ class RaltperPlanner:
             "ellipses": ell_slots,
             "polygons": poly_slots,
             "w0": w0,
+            "p": p,
+            "lbg": lbg,
+            "lam_g0": lam_g0,
+            "lam_x0": lam_x0,
         }
+        cpu0 = time.process_time()
         res = self.problem.solve(p, lbg, w0, lam_g0, lam_x0)
+        cpu_ms = 1e3 * (time.process_time() - cpu0)
         self.stats["solves"] += 1
-        fallback = False
-        how = None
-        status = res.status
         self.stats["cap_hits"] += int(res.cap_hit)
-        if res.feasible:
-            u = self.model.clip_control(res.controls[0])
+        # the first warm-started solve is the test solve: warn once per problem when even it
+        # takes more CPU time than the control period (a horizon too long for real-time use;
+        # CPU, not wall, time, so that a busy machine does not raise it)
+        key = id(self.problem)
+        warm = lam_g0 is not None
+        if warm and key not in _SLOW_WARNED and cpu_ms > 1e3 * self.dt:
+            _SLOW_WARNED.add(key)
+            warnings.warn(
+                f"a warm-started NMPC solve took {cpu_ms:.0f} ms of CPU, longer than the control "
+                f"period ({1e3 * self.dt:.0f} ms) at horizon {self.N}: choose a shorter "
+                "horizon or a faster solver backend for real-time use",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+        if warm:
+            _SLOW_WARNED.add(key)  # checked once per problem
+        return res
+
+    # ------------------------------------------------------------------ what to execute
+    def _verified(
+        self,
+        start: np.ndarray,
+        heads: list[tuple[str, np.ndarray]],
+        obstacles: CycleObstacles,
+        *,
+        start_is_step: bool,
+    ) -> tuple[Contingency | None, Contingency | None]:
+        """The first of the continuations from ``start`` (each: a kind and the controls it
+        applies before braking) that passes the long check, and the first one (unverified).
+
+        ``start_is_step``: ``start`` is plan step 1 (its contingency covers steps 1..M with
+        ``start`` itself checked first), else the current state (steps 1..M after it). A
+        contingency's ``controls`` are the ones to apply from ``start``; its ``states`` the
+        checked ones (row ``k`` against prediction row ``k``).
+        """
+        steps = self.M - 1 if start_is_step else self.M
+        first: Contingency | None = None
+        for kind, head in heads:
+            states, controls = continuation(self.model, start, head, steps, self.dt)
+            if start_is_step:
+                states = np.vstack([start, states])
+            ok = self.safety.check(states, obstacles, long=True, stop_early=True).ok
+            cont = Contingency(kind, states, controls, ok)
+            if ok:
+                return cont, first or cont
+            first = first or cont
+        return None, first
+
+    def _decide(
+        self, x0: np.ndarray, res: PlanResult, obstacles: CycleObstacles
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+        """``(u, plan states, plan controls, decision)``; decision is "plan" (the solved plan),
+        "contingency" (the verified contingency: the plan was declined or failed), "soft"
+        (the least-violating soft plan) or "brake" (see the module docstring)."""
+        cfg, model, dt = self.config, self.model, self.dt
+        feasible = res.feasible
+        if feasible and not self.safety.check(res.states[1:], obstacles).ok:
+            self.stats["check_failures"] += 1
+            feasible = False
+        stored, self._stored = self._stored, None
+        nothing = np.zeros((0, model.nu))
+        if feasible:
             self._prev = res
-            plan, controls = res.states, res.controls
+            if not cfg.contingency:
+                return model.clip_control(res.controls[0]), res.states, res.controls, "plan"
+            # after u0: the plan's own remaining controls, then braking; or braking at once
+            x1 = res.states[1]
+            # (the plan then braking; braking at once; the plan then holding its last control,
+            # an evasive continuation: e.g. driving on after a pass rather than stopping in
+            # front of the walker just overtaken)
+            hold = np.repeat(res.controls[-1:], self.M, axis=0)
+            heads = [
+                ("plan", res.controls[1:]),
+                ("brake", nothing),
+                ("hold", np.vstack([res.controls[1:], hold])),
+            ]
+            after, first = self._verified(x1, heads, obstacles, start_is_step=True)
+            if after is not None:
+                self._stored = after
+                return model.clip_control(res.controls[0]), res.states, res.controls, "plan"
         else:
             self.stats["failures"] += 1
-            fallback = True
-            self.stats["fallbacks"] += 1
-            u, plan, controls, how = self._fallback(x0, ell_slots, poly_slots)
-            status = "fallback"
             self._seed_from_path = True  # re-seed the next solve from the path
             self._prev = None
-        self._u_prev = u.copy()
+        # the plan failed, or no contingency after it verifies: is there one from here?
+        now: Contingency | None = None
+        if cfg.contingency:
+            heads = [] if stored is None else [(stored.kind, stored.controls)]
+            now, _ = self._verified(
+                x0, [*heads, ("brake", nothing)], obstacles, start_is_step=False
+            )
+        if now is not None:
+            self.stats["waits" if feasible else "contingencies"] += 1
+            self.stats["fallbacks"] += int(not feasible)
+            self._stored = Contingency(now.kind, now.states, now.controls[1:], True)
+            return now.controls[0], np.vstack([x0, now.states]), now.controls, "contingency"
+        if feasible:  # no contingency verifies, from here or after the plan: run the plan
+            self.stats["unverified"] += 1
+            self._stored = first
+            return model.clip_control(res.controls[0]), res.states, res.controls, "plan"
+        # nothing verified and no feasible plan: of braking, the kept contingency and the soft
+        # NLP's plan, run the one that stays clear of every risk region longest over the
+        # horizon (then the one with the largest worst margin); ties go to braking
+        self.stats["fallbacks"] += 1
+        options = [("brake", *continuation(model, x0, nothing, self.N, dt))]
+        if stored is not None and len(stored.controls):
+            options.append((stored.kind, *continuation(model, x0, stored.controls, self.N, dt)))
+        if res.success and np.all(np.isfinite(res.controls)):
+            options.append(("soft", res.states[1:], res.controls))
+        best, best_score = options[0], self._score(options[0][1], obstacles)
+        for option in options[1:]:
+            score = self._score(option[1], obstacles)
+            if score > best_score:
+                best, best_score = option, score
+        kind, states, controls = best
+        decision = "soft" if kind == "soft" else "brake"
+        if kind != "soft":
+            self._stored = Contingency(kind, states, controls[1:], False)
+        return model.clip_control(controls[0]), np.vstack([x0, states]), controls, decision
 
-        # 4. progress watchdog
-        stalled = self._watchdog(x0, goal)
+    def _score(self, states: np.ndarray, obstacles: CycleObstacles) -> tuple[float, float]:
+        """``(first violated step, worst margin)`` of ``states`` (steps 1…; larger is safer)."""
+        check = self.safety.check(states, obstacles)
+        first = math.inf if check.first_violation is None else float(check.first_violation)
+        return first, check.worst_margin
 
-        kap = self._cycle_kappa
-        info: dict[str, Any] = {
-            "status": status,
+    def _info(
+        self,
+        res: PlanResult,
+        obstacles: CycleObstacles,
+        plan: np.ndarray,
+        controls: np.ndarray,
+        decision: str,
+        stalled: bool,
+    ) -> dict[str, Any]:
+        fallback = decision != "plan"
+        return {
+            "status": "fallback" if fallback else res.status,
             "solver_status": res.status,
-            "success": bool(res.feasible),
+            "success": decision == "plan",
             "slack": float(res.slack),
             "fallback": fallback,
+            "fallback_kind": decision if fallback else None,
+            "decision": decision,
             "iterations": res.iterations,
             "solve_ms": res.solve_ms,
+            "cap_hit": bool(res.cap_hit),
             "plan": plan,
             "controls": controls,
-            "predictions": preds,
-            "kappa": kap,
-            "d_min": radii,
+            "predictions": {"means": obstacles.means, "covs": obstacles.covs},
+            "kappa": obstacles.kappa,
+            "alpha_step": obstacles.step_alpha,
+            "d_min": obstacles.d_min,
+            "dropouts": obstacles.dropouts,
             "stalled": stalled,
-            "fallback_kind": how,  # None, "shifted" (previous plan, re-checked) or "brake"
-            "risk_ellipses": self._risk_ellipses(preds, kap),
+            "risk_ellipses": obstacles.risk_ellipses(),
+            "contingency": self._contingency_info(obstacles),
         }
-        self._t += self.dt
-        self.last_info = info
-        return u, info
 
-    def _local_target(self, x0: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """The goal moved back along its heading to at most ``local_target_distance`` ahead.
-
-        With the goal pose ``(x_g, y_g, θ_g)`` and ``s`` the ego's distance behind the goal
-        along ``(cos θ_g, sin θ_g)``, the target is ``goal − max(0, s − D) (cos θ_g, sin θ_g)``
-        (m): on a road whose goal heading is the road's direction, a point D ahead of the ego
-        on the goal lane (with ``local_target_past_goal`` also when ``s < D``). A goal without
-        a heading is clamped along the straight line instead.
-        """
-        d_max = self.config.local_target_distance
-        if d_max is None:
-            return goal
-        g = np.asarray(goal, dtype=float)
-        if g.size >= 3:
-            e = np.array([math.cos(float(g[2])), math.sin(float(g[2]))])
-        else:
-            gap = g[:2] - x0[:2]
-            e = gap / max(float(np.hypot(*gap)), 1e-9)
-        behind = float(e @ (g[:2] - x0[:2]))
-        if behind <= d_max and not self.config.local_target_past_goal:
-            return g
-        out = g.copy()
-        out[:2] = g[:2] - (behind - d_max) * e
-        return out
+    def _contingency_info(self, obstacles: CycleObstacles) -> dict[str, Any] | None:
+        """The contingency kept after this cycle: its kind, the states it was checked at (plan
+        steps 1, 2, … of this cycle: ``states[k]`` against prediction row ``k``), whether it
+        passed, and the predictions it was checked against."""
+        cont = self._stored
+        if cont is None or not len(cont.states):
+            return None
+        states, verified = cont.states, cont.verified
+        n = len(states)
+        means = [slot_means(slot)[:n] for slot, _ in obstacles.long]
+        covs = [np.asarray(slot.covs)[:n] for slot, _ in obstacles.long]
+        return {
+            "kind": cont.kind,
+            "states": states,
+            "verified": bool(verified),
+            "means": np.array(means).reshape(-1, n, 2),
+            "covs": np.array(covs).reshape(-1, n, 2, 2),
+            "kappa": obstacles.kappa,
+            "d_min": obstacles.d_min,
+        }
 
     def _infeasible_step(
-        self, x0: np.ndarray, preds: dict[str, np.ndarray], radii: np.ndarray
+        self, x0: np.ndarray, obstacles: CycleObstacles
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Brake without solving: the scenario admits no plan for this footprint."""
         self.stats["fallbacks"] += 1
@@ -412,189 +509,24 @@ class RaltperPlanner:
             "status": "fallback",
             "solver_status": "infeasible_footprint",
             "success": False,
+            "slack": math.nan,
             "fallback": True,
+            "fallback_kind": "brake",
+            "decision": "brake",
             "iterations": 0,
             "solve_ms": 0.0,
+            "cap_hit": False,
             "plan": np.array([x0, self.model.step(x0, u, self.dt)]),
             "controls": u[None],
-            "predictions": preds,
-            "kappa": self._cycle_kappa,
-            "d_min": radii,
+            "predictions": {"means": obstacles.means, "covs": obstacles.covs},
+            "kappa": obstacles.kappa,
+            "alpha_step": obstacles.step_alpha,
+            "d_min": obstacles.d_min,
+            "dropouts": obstacles.dropouts,
             "stalled": False,
-            "fallback_kind": "brake",
             "risk_ellipses": [],
             "message": self.infeasible,
         }
         self._t += self.dt
         self.last_info = info
         return u, info
-
-    def _step_alpha(self, n_observed: int) -> float:
-        """The α of each chance constraint: per step and obstacle (paper), split over the
-        horizon and the slots (``risk_allocation="horizon"``), or the risk budget β split over
-        the horizon and the ``n_observed`` obstacles (Boole, docs/math.md 5)."""
-        cfg = self.config
-        if cfg.risk_budget is not None:
-            return float(cfg.risk_budget) / (self.N * max(1, n_observed))
-        return allocate_alpha(self.alpha, self.N, max(1, self.n_dynamic), cfg.risk_allocation)
-
-    def _kappa(self, n_observed: int = 1) -> float:
-        cfg = self.config
-        if not cfg.risk_aware:
-            return 0.0
-        return kappa(self._step_alpha(n_observed), cfg.risk_bound)
-
-    def _dynamic_slots(
-        self, obs: dict[str, np.ndarray]
-    ) -> tuple[list[Any], dict[str, np.ndarray], np.ndarray]:
-        cfg, N = self.config, self.N
-        meas = np.asarray(obs.get("obstacles", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
-        mask = np.asarray(obs.get("obstacles_mask", np.ones(len(meas))), dtype=bool).reshape(-1)
-        if not np.all(np.isfinite(meas[mask])):
-            raise ValueError("observation 'obstacles' must be finite where obstacles_mask is 1")
-        meas, mask = meas[: self.n_dynamic], mask[: self.n_dynamic]
-        boxes = self.dynamic_shape == "box"
-        if "obstacles_id" in obs:
-            # a slot whose obstacle changed (sticky slots, highway) restarts its track: the new
-            # obstacle must not inherit the old one's position and velocity estimates
-            ids = np.asarray(obs["obstacles_id"]).reshape(-1)[: self.n_dynamic]
-            for i in range(len(meas)):
-                new_id = int(ids[i]) if mask[i] else -1
-                if self._slot_ids.get(i, new_id) != new_id:
-                    self.tracks.drop(i)
-                self._slot_ids[i] = new_id
-        if boxes:
-            heading = np.asarray(obs["obstacles_heading"], dtype=float).reshape(-1)
-            size = np.asarray(obs["obstacles_size"], dtype=float).reshape(-1, 2)
-            speed = np.asarray(obs.get("obstacles_speed", np.zeros(len(meas))), dtype=float)
-            live = self.tracks.tracks
-            for i in range(len(meas)):
-                if not mask[i] or i in live:
-                    continue
-                v = float(speed.reshape(-1)[i])
-                h = float(heading[i])
-                if self.config.tracker == "kf":
-                    self._birth_options[i] = {
-                        "initial_velocity": (v * math.cos(h), v * math.sin(h))
-                    }
-                else:  # CTRV trackers: start at the observed heading and speed
-                    self._birth_options[i] = {"initial_heading": h, "initial_speed": v}
-        self.tracks.update(meas, mask)
-        kap = self._cycle_kappa = self._kappa(int(np.count_nonzero(mask)))
-        slots: list[Any] = [None] * self.n_dynamic
-        means, covs, radii = [], [], []
-        for tid, pred in self.tracks.predict(N, self.dt):
-            if tid >= self.n_dynamic or not mask[tid]:
-                continue
-            r = self._pedestrian_prior(tid)[0]
-            if cfg.risk_aware:
-                d_min = r + cfg.margin
-                cov = pred.covs
-            else:  # mean predictions, a fixed buffer (0 for the plain nominal MPC)
-                d_min = r + cfg.nominal_margin
-                cov = np.zeros_like(pred.covs)
-            if boxes:
-                body = Polygon.rectangle(
-                    float(size[tid, 0]), float(size[tid, 1]), heading=float(heading[tid])
-                )
-                slots[tid] = PolygonSlot(body.A, body.b, pred.means, cov, kap, d_min)
-            else:
-                slots[tid] = EllipseSlot(pred.means, cov, kap, d_min)
-            means.append(pred.means)
-            covs.append(pred.covs)
-            radii.append(d_min)
-        preds = {
-            "means": np.array(means).reshape(-1, N, 2),
-            "covs": np.array(covs).reshape(-1, N, 2, 2),
-        }
-        return slots, preds, np.array(radii, dtype=float)
-
-    def _risk_ellipses(self, preds: dict[str, np.ndarray], kap: float) -> list[Ellipse]:
-        out = []
-        k = max(kap, 1e-3)
-        for means, covs in zip(preds["means"], preds["covs"], strict=True):
-            for m, c in zip(means, covs, strict=True):
-                out.append(Ellipse(m, k**2 * (c + 1e-9 * np.eye(2))))
-        return out
-
-    # ------------------------------------------------------------------ safety nets
-    def _plan_is_safe(
-        self,
-        states: np.ndarray,
-        ell_slots: Sequence[EllipseSlot | None],
-        poly_slots: Sequence[PolygonSlot | None] = (),
-    ) -> bool:
-        """Exact check of a state sequence (steps 1..) against the current constraints."""
-        sc = self.scenario
-        for k, x in enumerate(states):
-            body = self.footprint
-            pose = x[:3]
-            if isinstance(body, Disk):
-                ego: Polygon | Disk = Disk(pose[:2], body.radius)
-                corners = np.atleast_2d(pose[:2])
-                inner = body.radius
-            else:
-                ego = body.transformed(pose)
-                corners = ego.vertices
-                inner = 0.0
-            if np.any(corners @ sc.drivable.A.T > sc.drivable.b - inner + 1e-6):
-                return False
-            for poly in self._static_polygons:
-                if distance(ego, poly) < self.config.static_margin - 1e-3:
-                    return False
-            for slot in ell_slots:
-                if slot is None:
-                    continue
-                kk = min(k, len(slot.means) - 1)
-                S = slot.kappa**2 * slot.covs[kk] + 1e-9 * np.eye(2)
-                if distance(ego, Ellipse(slot.means[kk], S)) < slot.d_min - 1e-3:
-                    return False
-            for j, pslot in enumerate(poly_slots):
-                if pslot is None or j < len(self._static_polygons):
-                    continue
-                kk = min(k, len(pslot.centers) - 1)
-                # the car at its mean, each face pushed out by its κ-σ risk margin
-                c = pslot.centers[kk]
-                grow = pslot.kappa * np.sqrt(
-                    np.einsum("ij,jk,ik->i", pslot.A, pslot.covs[kk], pslot.A)
-                )
-                car = Polygon.from_halfspaces(pslot.A, pslot.b + pslot.A @ c + grow)
-                if distance(ego, car) < pslot.d_min - 1e-3:
-                    return False
-        return True
-
-    def _fallback(
-        self,
-        x0: np.ndarray,
-        ell_slots: Sequence[EllipseSlot | None],
-        poly_slots: Sequence[PolygonSlot | None] = (),
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
-        """Shifted previous plan if it is still safe against the new predictions, else brake."""
-        prev = self._prev
-        if prev is not None and prev.controls.shape[0] > 1:
-            states, controls = prev.states[1:], prev.controls[1:]
-            if np.hypot(*(states[0, :2] - x0[:2])) < 0.05 and self._plan_is_safe(
-                states[1:], ell_slots, poly_slots
-            ):
-                return self.model.clip_control(controls[0]), states, controls, "shifted"
-        u = self.model.stopping_control(x0, self.dt)
-        states = np.array([x0, self.model.step(x0, u, self.dt)])
-        return u, states, u[None], "brake"
-
-    def _watchdog(self, x0: np.ndarray, goal: np.ndarray) -> bool:
-        d = float(np.hypot(*(x0[:2] - goal[:2])))
-        self._progress.append((self._t, d))
-        if d <= self.scenario.goal_tolerance:
-            self._progress.clear()
-            return False
-        t_first, d_first = self._progress[0]
-        if self._t - t_first >= self.config.stall_time_s:
-            if d_first - d < self.config.stall_progress_m:
-                self.stats["stalls"] += 1
-                self._seed_from_path = True
-                self._path = None
-                self._progress.clear()
-                return True
-            while self._progress and self._t - self._progress[0][0] > self.config.stall_time_s:
-                self._progress.pop(0)
-        return False

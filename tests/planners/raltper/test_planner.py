@@ -102,14 +102,31 @@ def test_bad_config_raises(kwargs: dict) -> None:
         RaltperConfig(**kwargs)
 
 
-def test_nan_observation_raises() -> None:
+def test_nan_obstacle_measurement_is_a_dropout() -> None:
+    """A non-finite obstacle measurement mid-episode is "not observed this step": the track is
+    predicted through it, the obstacle stays constrained, and the dropout is counted."""
     env = gym.make("RaltperLane-v0")
     policy = RaltperPolicy.from_env(env)
     obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        action, _ = policy.predict(obs)
+        obs, *_ = env.step(action)
     bad = {k: v.copy() for k, v in obs.items()}
     bad["obstacles"][0, 0] = np.nan
-    with pytest.raises(ValueError, match="obstacles"):
-        policy.predict(bad)
+    action, _ = policy.predict(bad)
+    diag = policy.last_info[0]
+    assert np.all(np.isfinite(action)) and diag["dropouts"] == 1
+    assert diag["predictions"]["means"].shape[0] == 1  # still constrained
+    assert policy.stats()[0]["dropouts"] == 1
+    obs, *_ = env.step(action)
+    policy.predict(obs)
+    assert policy.last_info[0]["dropouts"] == 0 and policy.stats()[0]["dropouts"] == 1
+
+
+def test_nan_ego_and_flattened_observations_raise() -> None:
+    env = gym.make("RaltperLane-v0")
+    policy = RaltperPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
     bad = {k: v.copy() for k, v in obs.items()}
     bad["ego"][1] = np.nan
     with pytest.raises(ValueError, match="ego"):

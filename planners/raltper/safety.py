@@ -1,0 +1,199 @@
+"""Safety nets of the planner loop: exact checks, the braking contingency, the progress watchdog.
+
+* :class:`SafetyCheck` checks a state sequence with the exact geometry of
+  :mod:`raltper_gym.geometry` against the same constraints the NLP imposes — every footprint
+  corner in the drivable area, ``static_margin`` to the static obstacles, and ``d_min`` to each
+  dynamic obstacle's κ-risk region (the κ-ellipse of a walker, the κ-σ-inflated rectangle of
+  a car) at the matching prediction step.
+* :func:`continuation` / :func:`braking` build the contingencies (docs/math.md 8): a plan's
+  remaining controls followed by braking, or braking at once (the stopping control of the
+  vehicle model, held); the planner keeps a plan only if one of them, from the plan's next
+  state, passes the check over the contingency horizon (fail-safe planning), and keeps it
+  as :class:`Contingency` to run when a later solve fails.
+* :class:`ProgressWatchdog` notices when the ego makes no progress towards the goal.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from planners.nmpc import EllipseSlot, PolygonSlot
+from planners.raltper.tracking import CycleObstacles
+from raltper_gym.dynamics import VehicleModel
+from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, distance
+from raltper_gym.scenarios import Scenario
+
+__all__ = [
+    "CheckResult",
+    "Contingency",
+    "ProgressWatchdog",
+    "SafetyCheck",
+    "braking",
+    "continuation",
+]
+
+_TOL = 1e-3  # m, slack of the exact check against the NLP's own tolerance
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """The outcome of :meth:`SafetyCheck.check`: whether every step passed, and the first
+    step that did not (1-based, as plan steps), with the worst margin seen (m, < 0 fails)."""
+
+    ok: bool
+    first_violation: int | None
+    worst_margin: float
+
+
+class SafetyCheck:
+    """The exact-geometry check of state sequences for one scenario and footprint."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        footprint: Polygon | Disk,
+        static_margin: float,
+        drivable_margin: float = 0.0,
+    ) -> None:
+        self.scenario = scenario
+        self.footprint = footprint
+        self.static_margin = float(static_margin)
+        self.drivable_margin = float(drivable_margin)
+        self._static: list[Shape] = list(scenario.static_obstacles)
+
+    def _body(self, pose: np.ndarray) -> tuple[Polygon | Disk, np.ndarray, float]:
+        body = self.footprint
+        if isinstance(body, Disk):
+            return Disk(pose[:2], body.radius), np.atleast_2d(pose[:2]), body.radius
+        ego = body.transformed(pose)
+        return ego, ego.vertices, 0.0
+
+    def check(
+        self,
+        states: np.ndarray,
+        obstacles: CycleObstacles | None,
+        *,
+        long: bool = False,
+        stop_early: bool = False,
+    ) -> CheckResult:
+        """Check ``states[k]`` as plan step ``k + 1`` (k = 0 …) against the cycle's obstacles.
+
+        ``long=False`` uses the horizon slots (the NLP's own constraints); ``long=True`` the
+        contingency-horizon predictions. Steps beyond the predictions use their last step.
+        ``stop_early`` returns at the first violating step (its margin is then the worst one
+        seen so far).
+        """
+        area = self.scenario.drivable
+        worst = np.inf
+        first: int | None = None
+        dynamic: Sequence[EllipseSlot | PolygonSlot] = ()
+        if obstacles is not None:
+            dynamic = (
+                [slot for slot, _ in obstacles.long]
+                if long
+                else [s for s in obstacles.slots if s is not None]
+            )
+        for k, x in enumerate(np.asarray(states, dtype=float)):
+            ego, corners, inner = self._body(x[:3])
+            margins = [float(np.min(area.b - inner - corners @ area.A.T))]
+            margins += [distance(ego, s) - self.static_margin for s in self._static]
+            margins += [_dynamic_margin(ego, slot, k) for slot in dynamic]
+            m = min(margins)
+            worst = min(worst, m)
+            if m < -_TOL and first is None:
+                first = k + 1
+                if stop_early:
+                    break
+        return CheckResult(first is None, first, float(worst))
+
+
+def _dynamic_margin(ego: Polygon | Disk, slot: EllipseSlot | PolygonSlot, k: int) -> float:
+    """Distance (m) from the ego to the slot's κ-risk region at prediction row ``k``, minus
+    its d_min."""
+    if isinstance(slot, EllipseSlot):
+        kk = min(k, len(slot.means) - 1)
+        S = slot.kappa**2 * slot.covs[kk] + 1e-9 * np.eye(2)
+        return distance(ego, Ellipse(slot.means[kk], S)) - slot.d_min
+    kk = min(k, len(slot.centers) - 1)
+    # the car at its mean, each face pushed out by its κ-σ risk margin (docs/math.md 3)
+    c = slot.centers[kk]
+    grow = slot.kappa * np.sqrt(np.einsum("ij,jk,ik->i", slot.A, slot.covs[kk], slot.A))
+    car = Polygon.from_halfspaces(slot.A, slot.b + slot.A @ c + grow)
+    return distance(ego, car) - slot.d_min
+
+
+def braking(model: VehicleModel, x: np.ndarray, steps: int, dt: float) -> tuple[np.ndarray, ...]:
+    """The braking manoeuvre from ``x``: ``steps`` states after ``x`` and their controls.
+
+    Each step applies :meth:`VehicleModel.stopping_control` (a differential drive stops at
+    once; a bicycle brakes as hard as its bounds allow, steering straight, then holds).
+    """
+    return continuation(model, x, np.zeros((0, model.nu)), steps, dt)
+
+
+def continuation(
+    model: VehicleModel, x: np.ndarray, head: np.ndarray, steps: int, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``steps`` states after ``x`` under the controls ``head`` (clipped to the bounds), then
+    braking (:meth:`VehicleModel.stopping_control`) to fill the remaining steps; and the
+    controls applied."""
+    states = np.zeros((steps, model.nx))
+    controls = np.zeros((steps, model.nu))
+    s = np.asarray(x, dtype=float)
+    head = np.asarray(head, dtype=float).reshape(-1, model.nu)
+    for k in range(steps):
+        u = model.clip_control(head[k]) if k < len(head) else model.stopping_control(s, dt)
+        s = model.step(s, u, dt)
+        states[k], controls[k] = s, u
+    return states, controls
+
+
+@dataclass(frozen=True)
+class Contingency:
+    """A continuation kept to fall back on (docs/math.md 8).
+
+    ``controls`` are applied from the *next* control cycle on (the previous plan's remaining
+    controls, then braking; or braking; or the plan's controls, then holding its last one);
+    ``kind`` says which (``"plan"``, ``"brake"`` or ``"hold"``);
+    ``states`` are where they lead from the state they were checked from; ``verified`` whether
+    they passed :meth:`SafetyCheck.check` against that cycle's predictions.
+    """
+
+    kind: str
+    states: np.ndarray
+    controls: np.ndarray
+    verified: bool
+
+
+class ProgressWatchdog:
+    """Counts a stall when the distance to the goal shrank by less than ``progress_m`` over
+    the last ``window_s`` seconds (and not at the goal)."""
+
+    def __init__(self, window_s: float, progress_m: float, goal_tolerance: float) -> None:
+        self.window_s = float(window_s)
+        self.progress_m = float(progress_m)
+        self.goal_tolerance = float(goal_tolerance)
+        self._history: list[tuple[float, float]] = []
+
+    def reset(self) -> None:
+        """Forget the history (after a stall, or a new episode)."""
+        self._history.clear()
+
+    def __call__(self, t: float, distance_to_goal: float) -> bool:
+        """Record ``(t, d)``; True when this step completes a stall."""
+        d = float(distance_to_goal)
+        self._history.append((t, d))
+        if d <= self.goal_tolerance:
+            self._history.clear()
+            return False
+        t_first, d_first = self._history[0]
+        if t - t_first >= self.window_s:
+            if d_first - d < self.progress_m:
+                self._history.clear()
+                return True
+            while self._history and t - self._history[0][0] > self.window_s:
+                self._history.pop(0)
+        return False

@@ -1,0 +1,208 @@
+"""Dynamic obstacles for the planner: measurements → tracks → predictions → NLP slots.
+
+:class:`ObstacleTracks` keeps one tracker per observation slot (the tracker box of the
+pipeline), reads the priors of each slot from the scenario (a walker's radius, noise, speed
+and heading) or from the planner's settings, and turns each cycle's observation into a
+:class:`CycleObstacles`: the per-step risk slots the NLP constrains (horizon ``N``), the
+longer predictions the contingency is checked against (``M`` steps), and the diagnostics.
+
+A measurement that is not finite where the mask is 1 (a sensor dropout) is "not observed
+this step": the track is predicted through it and the obstacle stays constrained; the count
+is reported (``dropouts``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from planners.nmpc import EllipseSlot, PolygonSlot
+from planners.prediction import MultiObstacleTracker, ObstaclePrediction, make_tracker
+from planners.raltper.config import RaltperConfig
+from raltper_gym.envs.observation import (
+    OBSTACLES,
+    OBSTACLES_HEADING,
+    OBSTACLES_ID,
+    OBSTACLES_MASK,
+    OBSTACLES_SIZE,
+    OBSTACLES_SPEED,
+)
+from raltper_gym.geometry import Ellipse, Polygon
+from raltper_gym.scenarios import Scenario
+
+__all__ = ["CycleObstacles", "ObstacleTracks"]
+
+
+@dataclass(frozen=True)
+class CycleObstacles:
+    """The dynamic obstacles of one control cycle.
+
+    ``slots[j]`` is slot ``j``'s NLP input over the horizon (None: nothing observed there);
+    ``long`` the predictions over the contingency horizon for the same obstacles, with their
+    shapes; ``means``/``covs`` the horizon predictions of the observed obstacles (world frame,
+    aligned with plan steps 1..N), ``d_min`` their distance bounds (m).
+    """
+
+    slots: list[EllipseSlot | PolygonSlot | None]
+    long: list[tuple[EllipseSlot | PolygonSlot, ObstaclePrediction]]
+    means: np.ndarray  #: (n_obs, N, 2)
+    covs: np.ndarray  #: (n_obs, N, 2, 2)
+    d_min: np.ndarray  #: (n_obs,)
+    kappa: float
+    step_alpha: float  #: the α of each chance constraint this cycle (nan when not risk-aware)
+    dropouts: int  #: masked-in measurements that were not finite this cycle
+
+    def risk_ellipses(self) -> list[Ellipse]:
+        """The κ-ellipses of every observed obstacle and step (for drawing)."""
+        k = max(self.kappa, 1e-3)
+        return [
+            Ellipse(m, k**2 * (c + 1e-9 * np.eye(2)))
+            for means, covs in zip(self.means, self.covs, strict=True)
+            for m, c in zip(means, covs, strict=True)
+        ]
+
+
+class ObstacleTracks:
+    """One tracker per dynamic-obstacle slot of the observation, for one episode."""
+
+    def __init__(
+        self,
+        config: RaltperConfig,
+        scenario: Scenario,
+        dt: float,
+        n_slots: int,
+        shape: Literal["disk", "box"],
+        measurement_noise_std: float | None,
+        step_alpha: Any,
+    ) -> None:
+        self.config = config
+        self.scenario = scenario
+        self.dt = float(dt)
+        self.n_slots = int(n_slots)
+        self.shape = shape
+        self._measurement_std = measurement_noise_std
+        self._step_alpha = step_alpha  # callable: n_observed -> α per chance constraint
+        self.tracks = MultiObstacleTracker(self._make_tracker, by_index=True, factory_takes_id=True)
+        self._birth_options: dict[int, dict[str, Any]] = {}
+        #: the obstacle id each slot's track belongs to (observation key "obstacles_id")
+        self._slot_ids: dict[int, int] = {}
+
+    # ------------------------------------------------------------------ priors
+    def prior(self, slot: int) -> tuple[float, float, float, dict[str, Any]]:
+        """(radius [m], process σ [m/step], measurement σ [m], tracker options) of a slot."""
+        peds = self.scenario.pedestrians
+        cfg = self.config
+        opts = dict(cfg.tracker_options)
+        if slot < len(peds):
+            p = peds[slot]
+            if cfg.tracker == "kf":
+                heading = float(getattr(p, "heading", 0.0))
+                opts.setdefault("lateral_reversion", p.lateral_reversion)
+                opts.setdefault("lateral_reference", p.lateral_reference)
+                opts.setdefault(
+                    "initial_velocity", (p.speed * math.cos(heading), p.speed * math.sin(heading))
+                )
+            return p.radius, p.process_noise_std, p.measurement_noise_std, opts
+        r = 0.1 if self._measurement_std is None else self._measurement_std
+        q = cfg.obstacle_process_std
+        if self.shape == "box":  # cars: speed changes dominate the motion noise
+            if cfg.tracker == "kf":
+                opts.setdefault("velocity_std", 0.2)
+            return 0.0, 0.1 if q is None else q, max(r, 1e-3), opts
+        return cfg.obstacle_radius, 0.05 if q is None else q, max(r, 1e-3), opts
+
+    def _make_tracker(self, measurement: np.ndarray, slot: int) -> Any:
+        _, q, r, opts = self.prior(slot)
+        opts = {**opts, **self._birth_options.get(slot, {})}
+        return make_tracker(self.config.tracker, measurement, self.dt, r, q, **opts)
+
+    # ------------------------------------------------------------------ one cycle
+    def update(self, obs: dict[str, np.ndarray], horizon: int, long: int) -> CycleObstacles:
+        """Track this cycle's measurements; predict ``horizon`` and ``long`` steps."""
+        k = self.n_slots
+        meas = np.asarray(obs.get(OBSTACLES, np.zeros((0, 2))), dtype=float).reshape(-1, 2)[:k]
+        mask = np.asarray(obs.get(OBSTACLES_MASK, np.ones(len(meas))), dtype=bool).reshape(-1)
+        mask = mask[: len(meas)]
+        if OBSTACLES_ID in obs:
+            # a slot whose obstacle changed (sticky slots, highway) restarts its track: the new
+            # obstacle must not inherit the old one's position and velocity estimates
+            ids = np.asarray(obs[OBSTACLES_ID]).reshape(-1)[:k]
+            for i in range(len(meas)):
+                new_id = int(ids[i]) if mask[i] else -1
+                if self._slot_ids.get(i, new_id) != new_id:
+                    self.tracks.drop(i)
+                self._slot_ids[i] = new_id
+        boxes = self.shape == "box"
+        if boxes:
+            heading = np.asarray(obs[OBSTACLES_HEADING], dtype=float).reshape(-1)
+            size = np.asarray(obs[OBSTACLES_SIZE], dtype=float).reshape(-1, 2)
+            speed = np.asarray(obs.get(OBSTACLES_SPEED, np.zeros(len(meas))), dtype=float)
+            self._note_births(meas, mask, heading, speed.reshape(-1))
+        self.tracks.update(meas, mask)
+        n_observed = int(np.count_nonzero(mask))
+        cfg = self.config
+        alpha = self._step_alpha(n_observed) if cfg.risk_aware else math.nan
+        kap = self._kappa(alpha)
+        slots: list[EllipseSlot | PolygonSlot | None] = [None] * k
+        long_preds: list[tuple[EllipseSlot | PolygonSlot, ObstaclePrediction]] = []
+        means, covs, radii = [], [], []
+        for tid, pred in self.tracks.predict(max(horizon, long), self.dt):
+            if tid >= k or not mask[tid]:
+                continue
+            r = self.prior(tid)[0]
+            if cfg.risk_aware:
+                d_min = r + cfg.margin
+                cov = pred.covs
+            else:  # mean predictions, a fixed buffer (0 for the plain nominal MPC)
+                d_min = r + cfg.nominal_margin
+                cov = np.zeros_like(pred.covs)
+            slot: EllipseSlot | PolygonSlot
+            if boxes:
+                body = Polygon.rectangle(
+                    float(size[tid, 0]), float(size[tid, 1]), heading=float(heading[tid])
+                )
+                slot = PolygonSlot(body.A, body.b, pred.means, cov, kap, d_min)
+                slots[tid] = PolygonSlot(
+                    body.A, body.b, pred.means[:horizon], cov[:horizon], kap, d_min
+                )
+            else:
+                slot = EllipseSlot(pred.means, cov, kap, d_min)
+                slots[tid] = EllipseSlot(pred.means[:horizon], cov[:horizon], kap, d_min)
+            long_preds.append((slot, pred))
+            means.append(pred.means[:horizon])
+            covs.append(pred.covs[:horizon])
+            radii.append(d_min)
+        return CycleObstacles(
+            slots=slots,
+            long=long_preds,
+            means=np.array(means).reshape(-1, horizon, 2),
+            covs=np.array(covs).reshape(-1, horizon, 2, 2),
+            d_min=np.array(radii, dtype=float),
+            kappa=kap,
+            step_alpha=alpha,
+            dropouts=int(self.tracks.last_dropouts),
+        )
+
+    def _kappa(self, alpha: float) -> float:
+        from planners.risk import kappa
+
+        if not self.config.risk_aware:
+            return 0.0
+        return kappa(alpha, self.config.risk_bound)
+
+    def _note_births(
+        self, meas: np.ndarray, mask: np.ndarray, heading: np.ndarray, speed: np.ndarray
+    ) -> None:
+        """Cars are born at their observed heading and speed (exact in the observation)."""
+        live = self.tracks.tracks
+        for i in range(len(meas)):
+            if not mask[i] or i in live:
+                continue
+            v, h = float(speed[i]), float(heading[i])
+            if self.config.tracker == "kf":
+                self._birth_options[i] = {"initial_velocity": (v * math.cos(h), v * math.sin(h))}
+            else:  # CTRV trackers: start at the observed heading and speed
+                self._birth_options[i] = {"initial_heading": h, "initial_speed": v}

@@ -1,0 +1,92 @@
+"""RaltperConfig: every field type-checked and bounded at construction, with the field named."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401
+from planners import RaltperConfig, RaltperPolicy
+from planners.nmpc import NMPCConfig
+from planners.raltper import MAX_HORIZON
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "names"),
+    [
+        ({"horizon": 2.5}, TypeError, "RaltperConfig.horizon must be an int"),
+        ({"horizon": True}, TypeError, "RaltperConfig.horizon must be an int"),
+        ({"alpha": "0.1"}, TypeError, "RaltperConfig.alpha must be a number"),
+        ({"alpha": float("nan")}, ValueError, "RaltperConfig.alpha must be finite"),
+        ({"tracker": "nope"}, ValueError, "RaltperConfig.tracker must be one of 'kf'"),
+        ({"risk_bound": "box"}, ValueError, "RaltperConfig.risk_bound must be one of"),
+        ({"footprint": 3}, ValueError, "RaltperConfig.footprint must be one of"),
+        ({"risk_aware": 1}, TypeError, "RaltperConfig.risk_aware must be True or False"),
+        ({"margin": -0.1}, ValueError, "RaltperConfig.margin must be >= 0"),
+        ({"risk_budget": 1.5}, ValueError, "alpha must lie in"),
+        ({"tracker_options": [1]}, TypeError, "RaltperConfig.tracker_options must be a dict"),
+        ({"nmpc": {"w_u": 1.0}}, TypeError, "RaltperConfig.nmpc must be a NMPCConfig"),
+        ({"horizon": MAX_HORIZON + 1}, ValueError, f"in \\[1, {MAX_HORIZON}\\]"),
+    ],
+)
+def test_bad_values_are_refused_naming_the_field(
+    kwargs: dict[str, Any], error: type[Exception], names: str
+) -> None:
+    with pytest.raises(error, match=names):
+        RaltperConfig(**kwargs)
+
+
+def test_numpy_numbers_are_accepted() -> None:
+    cfg = RaltperConfig(horizon=np.int64(12), alpha=np.float32(0.05))
+    assert cfg.horizon == 12 and cfg.alpha == pytest.approx(0.05)
+
+
+def test_from_dict_is_checked_and_nested() -> None:
+    cfg = RaltperConfig.from_dict({"alpha": 0.05, "nmpc": {"w_goal": 0.1}})
+    assert cfg.explicit_fields == {"alpha", "nmpc"} and cfg.nmpc.explicit_fields == {"w_goal"}
+    assert isinstance(cfg.nmpc, NMPCConfig) and cfg.nmpc.w_goal == 0.1
+    with pytest.raises(ValueError, match="unknown RaltperConfig setting.*'alpah'.*valid"):
+        RaltperConfig.from_dict({"alpah": 0.1})
+    with pytest.raises(ValueError, match=r"unknown RaltperConfig.nmpc setting.*'w'"):
+        RaltperConfig.from_dict({"nmpc": {"w": 1}})
+    with pytest.raises(TypeError, match="mapping"):
+        RaltperConfig.from_dict([("alpha", 0.1)])  # type: ignore[arg-type]
+
+
+def test_a_solve_slower_than_the_control_period_warns_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The first warm-started solve is the test solve: it warns when its CPU time exceeds the
+    control period, naming the horizon (the CPU clock is made slow here: a real horizon that
+    long, e.g. 200 steps, takes ~0.3 s of CPU per warm solve and 20 s to test)."""
+    import planners.raltper.planner as planner_module
+
+    clock = {"t": 0.0}
+
+    def slow_clock() -> float:
+        clock["t"] += 0.1  # each reading 0.1 s later: a solve "takes" 0.1 s of CPU ...
+        return clock["t"]
+
+    env = gym.make("RaltperLane-v0")
+    policy = RaltperPolicy.from_env(env, RaltperConfig(horizon=7))
+    obs, _ = env.reset(seed=0)
+    policy.predict(obs)  # cold solve: not the test solve
+    monkeypatch.setattr(planner_module.time, "process_time", slow_clock)
+    clock["t"] = 0.0
+    # ... plus 0.05 s between the two readings: more than dt = 0.1 s in total
+    orig = planner_module.NMPCProblem.solve
+
+    def solve(self: object, *a: object, **k: object) -> object:
+        clock["t"] += 0.05
+        return orig(self, *a, **k)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(planner_module.NMPCProblem, "solve", solve)
+    with pytest.warns(RuntimeWarning, match="longer than the control period.*horizon 7"):
+        policy.predict(obs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        policy.predict(obs)  # once per problem

@@ -1,0 +1,95 @@
+"""The safety nets: the exact check, the braking contingency, and a closed loop in which every
+kept contingency is risk-feasible (checked here independently with the exact geometry)."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401
+from planners import RaltperPolicy
+from planners.raltper.safety import ProgressWatchdog, SafetyCheck, braking
+from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle
+from raltper_gym.geometry import Ellipse, Polygon, distance
+from raltper_gym.scenarios import lane_scenario
+
+
+def test_braking_stops_a_differential_drive_at_once_and_a_bicycle_within_its_bounds() -> None:
+    states, controls = braking(DifferentialDrive(), np.array([1.0, 2.0, 0.3]), 5, 0.1)
+    np.testing.assert_allclose(states, np.tile([1.0, 2.0, 0.3], (5, 1)))
+    np.testing.assert_allclose(controls, 0.0)
+    bike = KinematicBicycle(a_min=-5.0)
+    states, controls = braking(bike, np.array([0.0, 0.0, 0.0, 2.0]), 10, 0.1)
+    assert np.all(controls[:, 0] >= bike.a_min - 1e-12) and np.all(controls[:, 1] == 0.0)
+    assert states[3, 3] == pytest.approx(0.0, abs=1e-12)  # 2 m/s at 5 m/s² in 0.4 s
+    assert np.all(np.diff(states[:, 0]) >= -1e-12)  # never reverses
+    np.testing.assert_allclose(states[4:, :3], np.tile(states[3, :3], (6, 1)))
+
+
+def test_exact_check_reports_the_first_violating_step() -> None:
+    sc = lane_scenario(lane_width=3.0, lane_length=40.0)
+    check = SafetyCheck(sc, sc.footprint, static_margin=0.05)
+    states = np.column_stack([np.linspace(1, 5, 5), np.zeros(5), np.zeros(5)])
+    assert check.check(states, None).ok
+    states[3, 1] = 1.2  # step 4 puts the 2 m wide ego over the lane edge
+    result = check.check(states, None)
+    assert not result.ok and result.first_violation == 4 and result.worst_margin < 0
+
+
+def test_watchdog_counts_a_stall_without_progress() -> None:
+    dog = ProgressWatchdog(window_s=1.0, progress_m=0.3, goal_tolerance=0.5)
+    stalls = [dog(0.1 * k, 10.0) for k in range(12)]
+    assert stalls.count(True) == 1
+    dog.reset()
+    assert not any(dog(0.1 * k, 10.0 - 0.1 * k) for k in range(30))
+
+
+def _assert_risk_feasible(contingency: dict, scenario, footprint: Polygon) -> int:
+    """Every state of a kept contingency clears every κ-ellipse by d_min (exact distance)."""
+    states, means, covs = contingency["states"], contingency["means"], contingency["covs"]
+    kap = contingency["kappa"]
+    area = scenario.drivable
+    for k, x in enumerate(states):
+        ego = footprint.transformed(x[:3])
+        assert np.all(ego.vertices @ area.A.T <= area.b + 1e-3), k
+        for i in range(means.shape[0]):
+            region = Ellipse(means[i, k], kap**2 * covs[i, k] + 1e-9 * np.eye(2))
+            assert distance(ego, region) >= contingency["d_min"][i] - 1e-3, (k, i)
+    return len(states)
+
+
+@pytest.mark.slow
+def test_the_kept_contingency_is_risk_feasible_on_every_step_of_a_closed_loop() -> None:
+    """Paper lane: every kept contingency that the planner calls verified clears every
+    κ-ellipse at every state (checked here independently with the exact geometry), and a
+    contingency is verified on every step away from the start and the goal."""
+    env = gym.make("RaltperLane-v0")
+    policy = RaltperPolicy.from_env(env)
+    scenario = env.unwrapped.scenario  # type: ignore[attr-defined]
+    obs, _ = env.reset(seed=1)
+    checked = steps = 0
+    unverified_midway = []
+    while True:
+        action, _ = policy.predict(obs)
+        diag = policy.last_info[0]
+        cont = diag["contingency"]
+        assert cont is not None and cont["kind"] in ("plan", "brake", "hold")
+        if cont["verified"]:
+            checked += _assert_risk_feasible(cont, scenario, scenario.footprint)
+        elif steps >= 5 and np.hypot(*(obs["ego"][:2] - obs["goal"][:2])) > 5.0:
+            unverified_midway.append(steps)
+        steps += 1
+        obs, _, term, trunc, info = env.step(action)
+        assert not info["collision"]
+        if term or trunc:
+            break
+    stats = policy.stats()[0]
+    assert info["is_success"]
+    assert checked >= (steps - stats["unverified"]) * (policy.config.contingency_horizon - 1)
+    # unverified at the start only (one measurement leaves the walker's speed uncertain by
+    # ~1 m/s, so its predicted region overtakes any stop within 6 s) and at the goal (the ego
+    # stops at the lane centre, in the path of the walker it overtook)
+    assert unverified_midway == [], unverified_midway
