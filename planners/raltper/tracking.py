@@ -51,6 +51,7 @@ class CycleObstacles:
     means: np.ndarray  #: (n_obs, N, 2)
     covs: np.ndarray  #: (n_obs, N, 2, 2)
     d_min: np.ndarray  #: (n_obs,)
+    slot_ids: np.ndarray  #: (n_obs,) the observation slot of each observed obstacle
     kappa: float
     step_alpha: float  #: the α of each chance constraint this cycle (nan when not risk-aware)
     dropouts: int  #: masked-in measurements that were not finite this cycle
@@ -148,7 +149,7 @@ class ObstacleTracks:
         kap = self._kappa(alpha)
         slots: list[EllipseSlot | PolygonSlot | None] = [None] * k
         long_preds: list[tuple[EllipseSlot | PolygonSlot, ObstaclePrediction]] = []
-        means, covs, radii = [], [], []
+        means, covs, radii, observed = [], [], [], []
         for tid, pred in self.tracks.predict(max(horizon, long), self.dt):
             if tid >= k or not mask[tid]:
                 continue
@@ -175,12 +176,14 @@ class ObstacleTracks:
             means.append(pred.means[:horizon])
             covs.append(pred.covs[:horizon])
             radii.append(d_min)
+            observed.append(tid)
         return CycleObstacles(
             slots=slots,
             long=long_preds,
             means=np.array(means).reshape(-1, horizon, 2),
             covs=np.array(covs).reshape(-1, horizon, 2, 2),
             d_min=np.array(radii, dtype=float),
+            slot_ids=np.array(observed, dtype=int),
             kappa=kap,
             step_alpha=alpha,
             dropouts=int(self.tracks.last_dropouts),
