@@ -1,11 +1,13 @@
 """Raw ``env.step`` throughput with random actions, no rendering, one process.
 
-    python benchmarks/env_speed.py [--steps 20000] [--repeats 5]
+    python benchmarks/env_speed.py [--steps 20000] [--repeats 5] [--ranges 16]
 
 Actions are drawn up front (so sampling is not timed); episodes that end are reset inside
 the timed loop, as a training loop would. Prints a markdown table of the median steps/s over
 the repeats, for our envs (through ``gym.make``, i.e. with Gymnasium's wrappers, and
 unwrapped) and, in the same run, highway-env's ``highway-fast-v0`` with ContinuousAction.
+A second table gives the cost of the range sensor: steps/s through ``gym.make`` without it,
+with ``config={"observation": {"ranges": n}}`` and with ``"dynamic": True`` as well.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ def main(argv: list[str] | None = None) -> str:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--steps", type=int, default=20_000)
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--ranges", type=int, default=16, help="rays of the range-sensor rows")
     args = p.parse_args(argv)
     rows = []
     for env_id in ("RaltperLane-v0", "RaltperOpenArea-v0"):
@@ -76,6 +79,24 @@ def main(argv: list[str] | None = None) -> str:
         lines.append(f"| {env_id} | {wrapped:,.0f} | {raw:,.0f} | ≥ {target:,} | {ratio} |")
     if highway:
         lines.append(f"| highway-fast-v0 (ContinuousAction) | {highway:,.0f} | | | 1× |")
+    n = args.ranges
+    lines += [
+        "",
+        f"| env | steps/s | steps/s, {n} ranges | steps/s, {n} ranges + dynamic |",
+        "|---|---:|---:|---:|",
+    ]
+    sensor_ids = ["RaltperLane-v0", "RaltperOpenArea-v0"]
+    stress = [i for i in ("RaltperLaneCrowd-v0", "RaltperOpenAreaDynamic-v0") if i in gym.registry]
+    for env_id in sensor_ids + stress:
+        rates = [
+            measure(env_id, args.steps, args.repeats, config=cfg)
+            for cfg in (
+                {},
+                {"observation": {"ranges": n}},
+                {"observation": {"ranges": n, "dynamic": True}},
+            )
+        ]
+        lines.append(f"| {env_id} | " + " | ".join(f"{r:,.0f}" for r in rates) + " |")
     table = "\n".join(lines)
     print(table)
     return table

@@ -17,6 +17,7 @@ from raltper_gym.envs.observation import (
     GOAL,
     OBSTACLES,
     OBSTACLES_MASK,
+    goal_ego_bound,
     position_box,
     walker_observation_space,
 )
@@ -52,9 +53,11 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.action_space = self._action_box
         self.scenario: Scenario = self._make_scenario(np.random.default_rng(0))
         self._obs_low, self._obs_high = position_box(self.scenario.bounds)
-        self.observation_space = walker_observation_space(  # type: ignore[assignment]
-            self.scenario.bounds, self.max_obstacles
+        self.observation_space = self._with_sensor_spaces(  # type: ignore[assignment]
+            walker_observation_space(self.scenario.bounds, self.max_obstacles),
+            self.scenario.bounds,
         )
+        self._goal_bound = goal_ego_bound(self.scenario.bounds)
         self._state = np.asarray(self.scenario.start, dtype=float).copy()
         self._warned = False
         self._world: PedestrianWorld | None = None
@@ -81,6 +84,8 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             "ego_width": 2.0,  # m
             "goal_tolerance": 0.5,  # m
             "alpha": 0.1,  # acceptable collision probability, drawn in the risk overlay
+            # optional range sensor (RANGES, GOAL_EGO keys; raltper_gym.envs.observation)
+            "observation": cls._observation_config(max_range=10.0),
             "reward": {
                 "progress": 1.0,  # per metre of progress toward the goal
                 "time": 0.01,  # per step
@@ -100,6 +105,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise ValueError(f"config['max_steps'] must be >= 1, got {cfg['max_steps']!r}")
         if not 0.0 < float(cfg["alpha"]) < 1.0:
             raise ValueError(f"config['alpha'] must lie in (0, 1), got {cfg['alpha']!r}")
+        self._validate_observation(cfg)
 
     @abstractmethod
     def _make_scenario(self, rng: np.random.Generator) -> Scenario:
@@ -127,6 +133,8 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._max_steps = int(self.config["max_steps"])
         self._u_lo = [float(v) for v in self.model.control_lower]
         self._u_hi = [float(v) for v in self.model.control_upper]
+        self._sensor = self._make_sensor(sc)
+        self._sensor_dynamic = bool(self.config["observation"]["dynamic"])
 
     # ---------------------------------------------------------------- episode
     def reset(
@@ -256,12 +264,24 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             if obstacles.min() < lo.min() or obstacles.max() > hi.max():
                 obstacles[:n] = np.clip(meas[:n], lo, hi)
         s = self._state
-        return {
+        out: dict[str, np.ndarray] = {
             EGO: np.array((s[0], s[1], s[2]), dtype=np.float32),
             GOAL: self._goal_obs.copy(),
             OBSTACLES: obstacles,
             OBSTACLES_MASK: mask,
         }
+        if self._sensor is not None:
+            disks = None
+            if self._sensor_dynamic and mask.any():
+                seen = np.flatnonzero(mask)
+                radii = np.array([self._ped_radii[i] for i in seen])
+                disks = np.column_stack([obstacles[seen].astype(float), radii])
+            out.update(
+                self._sensor_observation(
+                    self._sensor, s, self.scenario.goal, self._goal_bound, disks=disks
+                )
+            )
+        return out
 
     # ---------------------------------------------------------------- rendering
     def render(self) -> np.ndarray | None:

@@ -8,6 +8,7 @@ are in :mod:`raltper_gym.envs.observation`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
@@ -16,7 +17,10 @@ import numpy as np
 from gymnasium import spaces
 
 from raltper_gym.config import merge_config
+from raltper_gym.envs.observation import GOAL_EGO, RANGES, Bounds, add_sensor_spaces, to_ego_frame
 from raltper_gym.geometry import Ellipse
+from raltper_gym.scenarios import Scenario
+from raltper_gym.sensors import RangeSensor
 
 __all__ = ["CommonEnvMixin", "check_action"]
 
@@ -75,6 +79,67 @@ class CommonEnvMixin:
                 f"got {render_mode!r}"
             )
         self.render_mode = render_mode
+
+    # ---------------------------------------------------------------- range sensor
+    @staticmethod
+    def _observation_config(max_range: float) -> dict[str, Any]:
+        """The ``config["observation"]`` defaults: the optional sensor keys."""
+        return {
+            "ranges": 0,  # number of range readings (rays); 0: no sensor keys
+            "max_range": max_range,  # m, readings are clipped to it
+            "dynamic": False,  # whether the rays also stop at the observed dynamic obstacles
+        }
+
+    def _validate_observation(self, cfg: dict[str, Any]) -> None:
+        obs = cfg["observation"]
+        if int(obs["ranges"]) < 0:
+            raise ValueError(
+                f"config['observation']['ranges'] must be >= 0 (0: no range sensor), got "
+                f"{obs['ranges']!r}"
+            )
+        if not 0.0 < float(obs["max_range"]) < math.inf:
+            raise ValueError(
+                f"config['observation']['max_range'] must be a finite number > 0 (m), got "
+                f"{obs['max_range']!r}"
+            )
+
+    @property
+    def n_ranges(self) -> int:
+        """Number of range readings in the observation (``config["observation"]["ranges"]``)."""
+        return int(self.config["observation"]["ranges"])
+
+    def _with_sensor_spaces(self, space: spaces.Dict, bounds: Bounds) -> spaces.Dict:
+        """``space`` plus the sensor keys when the range sensor is on."""
+        if not self.n_ranges:
+            return space
+        return add_sensor_spaces(space, bounds, self.n_ranges, self._max_range())
+
+    def _max_range(self) -> float:
+        return float(self.config["observation"]["max_range"])
+
+    def _make_sensor(self, scenario: Scenario) -> RangeSensor | None:
+        """The episode's range sensor (drivable area + static obstacles), or None when off."""
+        if not self.n_ranges:
+            return None
+        return RangeSensor(
+            self.n_ranges, self._max_range(), scenario.drivable, scenario.static_obstacles
+        )
+
+    @staticmethod
+    def _sensor_observation(
+        sensor: RangeSensor,
+        pose: np.ndarray,
+        goal: np.ndarray,
+        goal_bound: float,
+        disks: np.ndarray | None = None,
+        boxes: np.ndarray | None = None,
+    ) -> dict[str, np.ndarray]:
+        ge = to_ego_frame(pose, goal)
+        ge[:2] = np.clip(ge[:2], -goal_bound, goal_bound)
+        return {
+            RANGES: sensor.measure(pose, disks=disks, boxes=boxes).astype(np.float32),
+            GOAL_EGO: ge.astype(np.float32),
+        }
 
     def set_render_overlay(
         self,

@@ -57,6 +57,13 @@ class HighwayEnv(HighwayEnvBase):
     | ``obstacles_size`` | (K, 2) | length, width (m) of each car's rectangle |
     | ``obstacles_speed`` | (K,) | true speed (m/s) of each car, along its heading |
     | ``obstacles_id`` | (K,) | identity of the car in each slot (-1: empty) |
+    | ``ranges`` | (n,) | optional: ranges (m) from the ego centre, ray ``j`` at ``θ + 2πj/n`` |
+    | ``goal_ego`` | (3,) | optional: goal in the ego frame ``dx, dy`` (m), ``dθ`` (rad) |
+
+    ``ranges`` and ``goal_ego`` are present only with ``config["observation"]["ranges"] = n``
+    ``>= 1`` (default 0): the rays stop at the road's edges, clipped to ``max_range`` (50 m by
+    default); with ``dynamic=True`` also at the observed cars' rectangles (measured centre,
+    true size and heading; :mod:`raltper_gym.envs.observation` gives the exact rules).
 
     Slots hold the K nearest cars (centre distance) within ``perception_distance`` and are
     *sticky*: a car keeps its slot while it stays among them, a car joining takes the slot
@@ -134,7 +141,8 @@ class HighwayEnv(HighwayEnvBase):
     ``obstacles_count`` (K), ``perception_distance`` (m), ``position_noise_std`` (m),
     ``goal_distance`` (m), ``success_on_survival``, ``acceleration_range`` (m/s²),
     ``steering_max`` (rad), ``speed_range`` (m/s), ``alpha``, ``highway_config`` (a dict of
-    further highway-env keys, e.g. ``{"other_vehicles_type": ...}``). Unknown keys and
+    further highway-env keys, e.g. ``{"other_vehicles_type": ...}``), ``observation`` (the
+    optional sensor keys, ``{"ranges": 0, "max_range": 50.0, "dynamic": False}``). Unknown keys and
     impossible values raise ``ValueError``. Requires ``pip install 'raltper-gym[highway]'``.
     The class attribute ``planner_preset = "highway"`` names the preset that
     ``planners.presets`` applies to this env.
@@ -142,6 +150,9 @@ class HighwayEnv(HighwayEnvBase):
     ## Version History
 
     * v0: initial version (highway-env 1.12).
+    * v0, later: the optional range-sensor keys ``ranges`` and ``goal_ego``
+      (``config["observation"]``); the default observation is unchanged.
+
     """
 
     planner_preset = "highway"

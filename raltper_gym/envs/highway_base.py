@@ -30,6 +30,7 @@ from raltper_gym.envs.observation import (
     OBSTACLES_MASK,
     OBSTACLES_SIZE,
     OBSTACLES_SPEED,
+    goal_ego_bound,
     obstacle_speed_bound,
     position_box,
     vehicle_ego_box,
@@ -204,6 +205,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
         self._ego_radius = 0.5 * math.hypot(self.ego_length, self.ego_width)
         self._bind_episode()
         self.scenario: Scenario = self._make_scenario()
+        self._sensor = self._make_sensor(self.scenario)
         self._build_observation_space()
         self._ready = False
         self._overlay: dict[str, Any] = {}
@@ -226,6 +228,8 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
             "speed_range": [0.0, 40.0],  # m/s, [v_min, v_max] enforced by highway-env
             "alpha": 0.1,  # acceptable collision probability (planners, risk overlay)
             "highway_config": None,  # dict of further highway-env config keys, or None
+            # optional range sensor (RANGES, GOAL_EGO keys; raltper_gym.envs.observation)
+            "observation": cls._observation_config(max_range=50.0),
         }
 
     def _validate(self, cfg: dict[str, Any]) -> None:
@@ -260,6 +264,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
         extra = cfg["highway_config"]
         if extra is not None and not isinstance(extra, dict):
             raise ValueError(f"config['highway_config'] must be a dict or None, got {extra!r}")
+        self._validate_observation(cfg)
 
     @abstractmethod
     def _highway_env_class(self) -> Any:
@@ -292,9 +297,10 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
         self._ego_low, self._ego_high = vehicle_ego_box(bounds, speed_range)
         self._speed_bound = obstacle_speed_bound(speed_range)
         self._id_high = max(1, self._max_others())
-        self.observation_space = vehicle_observation_space(  # type: ignore[assignment]
-            bounds, k, speed_range, self._id_high
+        self.observation_space = self._with_sensor_spaces(  # type: ignore[assignment]
+            vehicle_observation_space(bounds, k, speed_range, self._id_high), bounds
         )
+        self._goal_bound = goal_ego_bound(bounds)
 
     def _max_others(self) -> int:
         """An upper bound on the number of other vehicles (for the id box)."""
@@ -341,6 +347,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
         self._noise_rng = np.random.default_rng(noise_seed)
         self._bind_episode()
         self.scenario = self._make_scenario()
+        self._sensor = self._make_sensor(self.scenario)
         k = int(self.config["obstacles_count"])
         self._slot_ids = np.full(k, -1, dtype=np.int64)
         self._slot_free_since = np.full(k, -1, dtype=np.int64)
@@ -483,17 +490,29 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
             heading[s] = wrap_angle(float(v.heading))
             size[s] = (v.LENGTH, v.WIDTH)
             speed[s] = np.clip(v.speed, -self._speed_bound, self._speed_bound)
-        ego = np.clip(self.ego_state(), self._ego_low, self._ego_high)
-        return {
+        state = self.ego_state()
+        ego = np.clip(state, self._ego_low, self._ego_high)
+        goal = self._goal_observation()
+        mask = (self._slot_ids >= 0).astype(np.int8)
+        out = {
             EGO: ego.astype(np.float32),
-            GOAL: self._goal_observation().astype(np.float32),
+            GOAL: goal.astype(np.float32),
             OBSTACLES: obstacles,
-            OBSTACLES_MASK: (self._slot_ids >= 0).astype(np.int8),
+            OBSTACLES_MASK: mask,
             OBSTACLES_HEADING: heading,
             OBSTACLES_SIZE: size,
             OBSTACLES_SPEED: speed,
             OBSTACLES_ID: self._slot_ids.copy(),
         }
+        if self._sensor is not None:
+            boxes = None
+            if self.config["observation"]["dynamic"] and mask.any():
+                seen = np.flatnonzero(mask)
+                boxes = np.column_stack([obstacles[seen], heading[seen], size[seen]])
+            out.update(
+                self._sensor_observation(self._sensor, state, goal, self._goal_bound, boxes=boxes)
+            )
+        return out
 
     # ---------------------------------------------------------------- rendering
     # set_render_overlay (CommonEnvMixin): drawn over highway-env's frame in world coordinates

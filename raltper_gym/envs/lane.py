@@ -44,6 +44,13 @@ class LaneEnv(RaltperEnv):
     | ``goal`` | (3,) | goal pose |
     | ``obstacles`` | (1, 2) | *measured* pedestrian centre (m), true + N(0, 0.1²) noise |
     | ``obstacles_mask`` | (1,) | 1 where a slot holds a pedestrian |
+    | ``ranges`` | (n,) | optional: ranges (m) from the ego centre, ray ``j`` at ``θ + 2πj/n`` |
+    | ``goal_ego`` | (3,) | optional: goal in the ego frame ``dx, dy`` (m), ``dθ`` (rad) |
+
+    ``ranges`` and ``goal_ego`` are present only with ``config["observation"]["ranges"] = n``
+    ``>= 1`` (default 0): the rays stop at the lane's kerbs and ends, clipped to ``max_range``
+    (10 m by default); with ``dynamic=True`` also at the measured pedestrian disk
+    (:mod:`raltper_gym.envs.observation` gives the exact rules).
 
     ## Rewards
 
@@ -86,13 +93,17 @@ class LaneEnv(RaltperEnv):
     ``lane_length``, ``goal_distance``, ``pedestrian_speed``, ``pedestrian_x``,
     ``pedestrian_y``, ``pedestrian_radius``, ``pedestrian_lateral_reversion``,
     ``process_noise_std``, ``measurement_noise_std``, ``v_max``, ``omega_max``,
-    ``ego_length``, ``ego_width``, ``goal_tolerance``, ``alpha``, ``reward``. Unknown keys
+    ``ego_length``, ``ego_width``, ``goal_tolerance``, ``alpha``, ``reward``, ``observation``
+    (``{"ranges": 0, "max_range": 10.0, "dynamic": False}``, the optional sensor keys). Unknown keys
     and impossible values raise ``ValueError``. The class attribute ``planner_preset``
     (``"paper"``) names the preset that ``planners.presets`` applies to this env.
 
     ## Version History
 
     * v0: initial version.
+    * v0, later: the optional range-sensor keys ``ranges`` and ``goal_ego``
+      (``config["observation"]``); the default observation is unchanged.
+
     """
 
     max_obstacles = 1

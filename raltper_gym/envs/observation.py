@@ -1,11 +1,13 @@
 """The observation contract of every raltper_gym env: the keys, defined once, and their spaces.
 
 Every env returns a ``Dict`` observation holding the :data:`BASE_KEYS`; the vehicle envs
-(RaltperHighway-v0, RaltperParking-v0) add the :data:`VEHICLE_KEYS`. The envs build their
+(RaltperHighway-v0, RaltperParking-v0) add the :data:`VEHICLE_KEYS`, and every env adds the
+:data:`SENSOR_KEYS` when made with ``config={"observation": {"ranges": n}}``, ``n >= 1``
+(default 0: no sensor keys, the observation is exactly the base one). The envs build their
 spaces with :func:`walker_observation_space` (the differential-drive lane and open-area envs)
-or :func:`vehicle_observation_space`, and write their observations with the key constants
-below; planners read them with the same constants and check their input with
-:func:`missing_keys`.
+or :func:`vehicle_observation_space`, plus :func:`add_sensor_spaces`, and write their
+observations with the key constants below; planners read them with the same constants and
+check their input with :func:`missing_keys`.
 
 World frame, metres, radians (counter-clockwise from +x, wrapped to ``[-π, π)``) and metres
 per second. ``K`` is the number of obstacle slots: ``max_obstacles`` of the walker envs,
@@ -22,8 +24,28 @@ per second. ``K`` is the number of obstacle slots: ``max_obstacles`` of the walk
 | ``obstacles_size`` | :data:`OBSTACLES_SIZE` | (K, 2) | float32 | m | car length, width |
 | ``obstacles_speed`` | :data:`OBSTACLES_SPEED` | (K,) | float32 | m/s | true car speed |
 | ``obstacles_id`` | :data:`OBSTACLES_ID` | (K,) | int64 | 1 | car in the slot (-1: empty) |
+| ``ranges`` | :data:`RANGES` | (n,) | float32 | m | range readings, see below |
+| ``goal_ego`` | :data:`GOAL_EGO` | (3,) | float32 | m, m, rad | goal in the ego frame |
 
-``ego`` to ``obstacles_mask`` are the :data:`BASE_KEYS`, the others the :data:`VEHICLE_KEYS`.
+``ego`` to ``obstacles_mask`` are the :data:`BASE_KEYS`, ``obstacles_heading`` to
+``obstacles_id`` the :data:`VEHICLE_KEYS`, ``ranges`` and ``goal_ego`` the
+:data:`SENSOR_KEYS`.
+
+The sensor keys (information parity: what a learning agent can see without a map).
+``config["observation"]`` holds ``ranges`` (``n``, int, default 0 = off), ``max_range`` (m;
+default 10 on the walker envs, 50 on the highway, 20 on the parking lot) and ``dynamic``
+(bool, default False). ``ranges[j]`` is the distance from the ego *centre* along the ray at
+angle ``θ + 2π j / n`` (ego frame: ray 0 along the heading, ray ``n/4`` to the left) to the
+first point of the drivable area's boundary (walls, lane or road edges) or of a static
+obstacle (polygons, ellipses, disks, parked cars: exact ray–shape intersections), clipped to
+``[0, max_range]``; 0 when the centre is inside an obstacle or off the drivable area. With
+``dynamic=True`` the rays also stop at the dynamic obstacles *as observed*: the disks of
+radius ``PedestrianModel.radius`` at the measured centres (walkers), the rectangles of the
+measured centres with the true size and heading (cars), for the slots whose mask is 1 (so
+they carry the same measurement noise and the same ``detection_range`` as ``obstacles``).
+``goal_ego`` is :func:`to_ego_frame` of the goal: ``(dx, dy)`` the goal position in the ego
+frame (m, x along the heading) and ``dθ`` the goal heading minus the ego heading (rad,
+wrapped to ``[-π, π)``), clipped to the ``±`` :func:`goal_ego_bound` box.
 ``obstacles_mask`` is a ``MultiBinary(K)``; a car's rectangle is ``obstacles_size`` centred at
 its position with heading ``obstacles_heading``; its speed is along its heading.
 
@@ -43,10 +65,13 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from raltper_gym.geometry import wrap_angle
+
 __all__ = [
     "BASE_KEYS",
     "EGO",
     "GOAL",
+    "GOAL_EGO",
     "MAX_SIZE",
     "OBSTACLES",
     "OBSTACLES_HEADING",
@@ -55,11 +80,16 @@ __all__ = [
     "OBSTACLES_SIZE",
     "OBSTACLES_SPEED",
     "POSITION_MARGIN",
+    "RANGES",
+    "SENSOR_KEYS",
     "SPEED_MARGIN",
     "VEHICLE_KEYS",
+    "add_sensor_spaces",
+    "goal_ego_bound",
     "missing_keys",
     "obstacle_speed_bound",
     "position_box",
+    "to_ego_frame",
     "vehicle_ego_box",
     "vehicle_observation_space",
     "walker_observation_space",
@@ -73,6 +103,8 @@ OBSTACLES_HEADING = "obstacles_heading"
 OBSTACLES_SIZE = "obstacles_size"
 OBSTACLES_SPEED = "obstacles_speed"
 OBSTACLES_ID = "obstacles_id"
+RANGES = "ranges"
+GOAL_EGO = "goal_ego"
 
 #: the keys of every env's observation
 BASE_KEYS: tuple[str, ...] = (EGO, GOAL, OBSTACLES, OBSTACLES_MASK)
@@ -83,6 +115,8 @@ VEHICLE_KEYS: tuple[str, ...] = (
     OBSTACLES_SPEED,
     OBSTACLES_ID,
 )
+#: the keys every env adds with ``config["observation"]["ranges"] >= 1``
+SENSOR_KEYS: tuple[str, ...] = (RANGES, GOAL_EGO)
 
 POSITION_MARGIN = 50.0  # m beyond the drivable area that the position boxes still cover
 SPEED_MARGIN = 10.0  # m/s beyond speed_range that the vehicle ego's speed box still covers
@@ -167,6 +201,38 @@ def vehicle_observation_space(
             OBSTACLES_ID: spaces.Box(-1, max_id, shape=(k,), dtype=np.int64),
         }
     )
+
+
+def goal_ego_bound(bounds: Bounds) -> float:
+    """The bound (m) of ``goal_ego``'s ``dx, dy``: the diagonal of :func:`position_box`."""
+    low, high = position_box(bounds)
+    return float(math.hypot(*(high - low)))
+
+
+def add_sensor_spaces(space: spaces.Dict, bounds: Bounds, n: int, max_range: float) -> spaces.Dict:
+    """``space`` with the :data:`SENSOR_KEYS` added: ``ranges`` ``Box(0, max_range, (n,))`` and
+    ``goal_ego`` ``Box([-g, -g, -π], [g, g, π])`` with ``g =`` :func:`goal_ego_bound`."""
+    g = goal_ego_bound(bounds)
+    f32 = np.float32
+    extra = {
+        RANGES: spaces.Box(0.0, float(max_range), shape=(int(n),), dtype=f32),
+        GOAL_EGO: spaces.Box(
+            np.array([-g, -g, -math.pi], dtype=f32), np.array([g, g, math.pi], dtype=f32), dtype=f32
+        ),
+    }
+    return spaces.Dict({**space.spaces, **extra})
+
+
+def to_ego_frame(
+    ego: Sequence[float] | np.ndarray, target: Sequence[float] | np.ndarray
+) -> np.ndarray:
+    """``target = (x, y, θ)`` in the frame of ``ego = (x, y, θ, ...)`` (world frame, m, rad):
+    ``(dx, dy)`` = ``R(-θ_ego) (p_target - p_ego)`` and ``dθ = θ_target - θ_ego`` wrapped to
+    ``[-π, π)``; ``(3,)`` float64."""
+    ex, ey, eth = float(ego[0]), float(ego[1]), float(ego[2])
+    dx, dy = float(target[0]) - ex, float(target[1]) - ey
+    c, s = math.cos(eth), math.sin(eth)
+    return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(float(target[2]) - eth)])
 
 
 # ------------------------------------------------------------------------------- checks

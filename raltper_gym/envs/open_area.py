@@ -43,6 +43,13 @@ class OpenAreaEnv(RaltperEnv):
     | ``goal`` | (3,) | goal pose |
     | ``obstacles`` | (1, 2) | measured centres of dynamic obstacles (none here: zeros) |
     | ``obstacles_mask`` | (1,) | all 0: the obstacles are static, in ``env.unwrapped.scenario`` |
+    | ``ranges`` | (n,) | optional: ranges (m) from the ego centre, ray ``j`` at ``θ + 2πj/n`` |
+    | ``goal_ego`` | (3,) | optional: goal in the ego frame ``dx, dy`` (m), ``dθ`` (rad) |
+
+    ``ranges`` and ``goal_ego`` are present only with ``config["observation"]["ranges"] = n``
+    ``>= 1`` (default 0): the rays stop at the walls and the static obstacles (exact
+    ray–polygon and ray–ellipse intersections), clipped to ``max_range`` (10 m by default)
+    (:mod:`raltper_gym.envs.observation` gives the exact rules).
 
     ## Rewards
 
@@ -76,12 +83,16 @@ class OpenAreaEnv(RaltperEnv):
     ``gym.make("RaltperOpenArea-v0", render_mode=None | "rgb_array" | "human", config={...})``
     with keys ``layout`` (``"paper"`` or ``"random"``), ``n_random_obstacles``, ``dt``,
     ``max_steps``, ``v_max``, ``omega_max``, ``ego_length``, ``ego_width``,
-    ``goal_tolerance``, ``alpha``, ``reward``. The class attribute ``planner_preset``
+    ``goal_tolerance``, ``alpha``, ``reward``, ``observation`` (the optional sensor keys,
+    ``{"ranges": 0, "max_range": 10.0, "dynamic": False}``). The class attribute ``planner_preset``
     (``"paper"``) names the preset that ``planners.presets`` applies to this env.
 
     ## Version History
 
     * v0: initial version.
+    * v0, later: the optional range-sensor keys ``ranges`` and ``goal_ego``
+      (``config["observation"]``); the default observation is unchanged.
+
     """
 
     max_obstacles = 1

@@ -47,7 +47,11 @@ class ParkingEnv(HighwayEnvBase):
     ``obstacles_heading``, ``obstacles_size``, ``obstacles_speed``, ``obstacles_id`` with
     K = ``obstacles_count`` (default 1). The parked cars do not move and are known exactly:
     they are the static rectangles of ``scenario.static_obstacles``, so the obstacle slots
-    stay empty (``obstacles_mask`` all zero).
+    stay empty (``obstacles_mask`` all zero). With ``config["observation"]["ranges"] = n``
+    ``>= 1`` (default 0) two keys are added: ``ranges`` (n,), range readings (m) from the ego
+    centre, ray ``j`` at ``θ + 2πj/n``, to the lot's walls (:data:`LOT_BOUNDS`) and the parked
+    cars' rectangles (exact), clipped to ``max_range`` (20 m by default; ``dynamic`` has
+    nothing to add here), and ``goal_ego`` (3,), the goal in the ego frame (m, m, rad).
 
     ## Rewards
 
@@ -98,7 +102,8 @@ class ParkingEnv(HighwayEnvBase):
     with keys of :meth:`default_config`: ``dt`` (s), ``simulation_frequency`` (Hz),
     ``max_steps``, ``vehicles_count`` (parked cars), ``add_walls``, ``goal_tolerance`` (m),
     ``heading_tolerance`` (rad), ``obstacles_count``, ``acceleration_range`` (m/s²),
-    ``steering_max`` (rad), ``speed_range`` (m/s), ``alpha``, ``highway_config``. Unknown
+    ``steering_max`` (rad), ``speed_range`` (m/s), ``alpha``, ``highway_config``,
+    ``observation`` (``{"ranges": 0, "max_range": 20.0, "dynamic": False}``). Unknown
     keys and impossible values raise ``ValueError``. Requires
     ``pip install 'raltper-gym[highway]'``. The class attribute ``planner_preset = "parking"``
     names the preset that ``planners.presets`` applies to this env.
@@ -106,6 +111,9 @@ class ParkingEnv(HighwayEnvBase):
     ## Version History
 
     * v0: initial version (highway-env 1.12).
+    * v0, later: the optional range-sensor keys ``ranges`` and ``goal_ego``
+      (``config["observation"]``); the default observation is unchanged.
+
     """
 
     dynamic_obstacles = False
@@ -123,6 +131,7 @@ class ParkingEnv(HighwayEnvBase):
                 "add_walls": True,
                 "goal_tolerance": 0.5,  # m, centre to goal centre
                 "heading_tolerance": 0.25,  # rad, |θ - θ_goal|
+                "observation": cls._observation_config(max_range=20.0),
             }
         )
         return cfg

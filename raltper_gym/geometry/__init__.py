@@ -15,6 +15,13 @@ Queries (:mod:`~raltper_gym.geometry.queries`)
     :func:`distance` (Euclidean distance between the two *sets*; exactly ``0.0`` when they
     touch or overlap), :func:`intersects`, :func:`closest_points`, :func:`point_distance`.
 
+Rays (:mod:`~raltper_gym.geometry.rays`)
+    Exact, vectorised ray casting for range sensors: :func:`segment_distances` (polygon
+    edges, closed form), :func:`quadric_distances` (ellipses and disks),
+    :func:`disk_distances`, :func:`exit_distances` (a convex region seen from inside),
+    :func:`inside_any` and the array builders :func:`polygon_edges`,
+    :func:`rectangle_edges`, :func:`quadrics`.
+
 Angles (:mod:`~raltper_gym.geometry.angles`)
     :func:`wrap_angle` (the one angle wrap of the project, to ``[-π, π)``) and :func:`rotation`.
 
@@ -45,13 +52,23 @@ Speed
 
 Module dependencies (each imports only those to its left):
 ``type_aliases``, ``angles``, ``outline``, ``ellipse_math`` → ``shapes`` →
-``polygon_kernels``, ``ellipse_kernels`` → ``queries``.
+``polygon_kernels``, ``ellipse_kernels``, ``rays`` → ``queries``.
 """
 
 from __future__ import annotations
 
 from raltper_gym.geometry.angles import rotation, wrap_angle
 from raltper_gym.geometry.queries import closest_points, distance, intersects, point_distance
+from raltper_gym.geometry.rays import (
+    disk_distances,
+    exit_distances,
+    inside_any,
+    polygon_edges,
+    quadric_distances,
+    quadrics,
+    rectangle_edges,
+    segment_distances,
+)
 from raltper_gym.geometry.shapes import Disk, Ellipse, Polygon, Shape, boundary, footprint_at
 from raltper_gym.geometry.type_aliases import PointLike, Pose
 
@@ -64,10 +81,18 @@ __all__ = [
     "Shape",
     "boundary",
     "closest_points",
+    "disk_distances",
     "distance",
+    "exit_distances",
     "footprint_at",
+    "inside_any",
     "intersects",
     "point_distance",
+    "polygon_edges",
+    "quadric_distances",
+    "quadrics",
+    "rectangle_edges",
     "rotation",
+    "segment_distances",
     "wrap_angle",
 ]
