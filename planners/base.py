@@ -7,6 +7,7 @@ evaluation loop treats them all alike.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
@@ -14,7 +15,7 @@ import numpy as np
 
 from raltper_gym.envs.observation import BASE_KEYS, EGO
 
-__all__ = ["Planner", "check_observation", "split_observation"]
+__all__ = ["PerEnvPolicy", "Planner", "check_observation", "split_observation"]
 
 
 @runtime_checkable
@@ -77,3 +78,49 @@ def check_observation(obs: dict[str, np.ndarray], space: gym.spaces.Dict) -> Non
         raise ValueError(
             "the observation does not match the env this policy was built for: " + "; ".join(wrong)
         )
+
+
+class PerEnvPolicy(ABC):
+    """A policy that decides env by env behind SB3's ``predict``.
+
+    :meth:`predict` splits a (batched or single) Dict observation, calls :meth:`_act` for
+    each env index with whether an episode starts there, and stacks the actions (float32);
+    subclasses set ``n_envs`` and ``last_info`` and implement :meth:`_act`.
+    """
+
+    n_envs: int
+    last_info: list[dict[str, Any]]
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """SB3-style ``predict``: actions for a (batched or single) Dict observation.
+
+        Raises ``TypeError`` for a flattened observation and ``ValueError`` for a batch of
+        another size than the policy was built for.
+        """
+        per_env, batched = split_observation(observation)
+        if len(per_env) != self.n_envs:
+            raise ValueError(
+                f"policy was built for {self.n_envs} envs, got {len(per_env)} observations"
+            )
+        actions = [
+            np.asarray(
+                self._act(i, obs, episode_start is not None and bool(episode_start[i])),
+                dtype=np.float32,
+            )
+            for i, obs in enumerate(per_env)
+        ]
+        self._after_predict()
+        return (np.stack(actions) if batched else actions[0]), state
+
+    @abstractmethod
+    def _act(self, index: int, obs: dict[str, np.ndarray], episode_start: bool) -> np.ndarray:
+        """The action of env ``index`` for its (unbatched) observation."""
+
+    def _after_predict(self) -> None:  # noqa: B027 - an optional hook, not abstract
+        """Called once per ``predict`` after every env acted (e.g. to draw overlays)."""

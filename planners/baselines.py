@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.base import split_observation
+from planners.base import PerEnvPolicy
 from planners.env_view import env_view
 from planners.hybrid_astar import HybridAStar, HybridAStarConfig
 from planners.raltper import RaltperPolicy
@@ -93,7 +93,7 @@ class PathFollowerConfig:
     astar: HybridAStarConfig = field(default_factory=HybridAStarConfig)
 
 
-class PathFollowerPolicy:
+class PathFollowerPolicy(PerEnvPolicy):
     """Hybrid A* once per episode, then pure pursuit; blind to dynamic obstacles."""
 
     def __init__(
@@ -166,29 +166,18 @@ class PathFollowerPolicy:
             return np.clip(np.array([a, direction * delta]), lo, hi)
         raise TypeError(f"unsupported vehicle model {type(self.model).__name__}")
 
-    def predict(
-        self,
-        observation: dict[str, np.ndarray],
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Pure-pursuit actions for a (batched or single) Dict observation."""
-        ego = np.asarray(observation["ego"], dtype=float)
-        batched = ego.ndim == 2
-        poses = ego if batched else ego[None]
-        if not np.all(np.isfinite(poses)):
+    def _act(self, index: int, obs: dict[str, np.ndarray], episode_start: bool) -> np.ndarray:
+        """Pure pursuit along the path of env ``index`` (searched at an episode start)."""
+        pose = np.asarray(obs["ego"], dtype=float)
+        if not np.all(np.isfinite(pose)):
             raise ValueError("observation 'ego' must be finite")
-        out = []
-        for i, pose in enumerate(poses):
-            if self._paths[i] is None or (episode_start is not None and episode_start[i]):
-                self._paths[i] = self._plan(i, pose)
-                self._index[i] = 0
-            out.append(self._pursuit(i, pose).astype(np.float32))
-        return (np.stack(out) if batched else out[0]), state
+        if self._paths[index] is None or episode_start:
+            self._paths[index] = self._plan(index, pose)
+            self._index[index] = 0
+        return self._pursuit(index, pose)
 
 
-class RandomPolicy:
+class RandomPolicy(PerEnvPolicy):
     """Uniform random actions from the env's action space (seeded)."""
 
     def __init__(self, action_space: Any, n_envs: int = 1, seed: int | None = 0) -> None:
@@ -208,15 +197,6 @@ class RandomPolicy:
         """Re-seed the action sampler."""
         self.action_space.seed(self.seed)
 
-    def predict(
-        self,
-        observation: dict[str, np.ndarray],
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """A random action (a batch of them for a batched observation)."""
-        per_env, batched = split_observation(observation)
-        if batched:
-            return np.stack([self.action_space.sample() for _ in per_env]), state
-        return self.action_space.sample(), state
+    def _act(self, index: int, obs: dict[str, np.ndarray], episode_start: bool) -> np.ndarray:
+        """A random action (one draw per env, in env order)."""
+        return np.asarray(self.action_space.sample())

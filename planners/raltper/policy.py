@@ -16,13 +16,13 @@ from typing import Any, ClassVar, Literal
 import gymnasium as gym
 import numpy as np
 
-from planners.base import check_observation, split_observation
+from planners.base import PerEnvPolicy, check_observation
 from planners.env_view import EnvView, Overlay, env_view
 from planners.raltper.config import RaltperConfig
 from planners.raltper.planner import RaltperPlanner
 from planners.raltper.resolve import ResolvedPlanner, resolve
 from raltper_gym.dynamics import VehicleModel
-from raltper_gym.envs.observation import OBSTACLES, VEHICLE_KEYS
+from raltper_gym.envs.observation import EGO, OBSTACLES, VEHICLE_KEYS
 
 __all__ = ["EnvFacts", "RaltperPolicy"]
 
@@ -52,12 +52,15 @@ class EnvFacts:
         return cls(space, k, "box" if boxes else "disk", None if noise is None else float(noise))
 
 
-class RaltperPolicy:
+class RaltperPolicy(PerEnvPolicy):
     """RALTPER behind SB3's ``predict``: one :class:`RaltperPlanner` per environment index.
 
-    Build it with :meth:`from_env`. It reads the current ``scenario`` at each episode start
-    (``episode_start``, or a pose jump when the caller passes none). ``last_info`` holds one
-    diagnostics dict per env after each ``predict``; :meth:`stats` the per-env counts.
+    Build it with :meth:`from_env`. ``predict`` (SB3's, from :class:`PerEnvPolicy`) takes a
+    batched or single Dict observation; an observation of another env, or with keys missing,
+    raises ``ValueError`` naming what does not match. It reads the current ``scenario`` at
+    each episode start (``episode_start``, or a pose jump when the caller passes none).
+    ``last_info`` holds one diagnostics dict per env after each ``predict``; :meth:`stats`
+    the per-env counts.
     """
 
     #: the name ``make_policy`` and ``raltper evaluate --policy`` know this policy by
@@ -138,42 +141,27 @@ class RaltperPolicy:
             planner.reset(self._view.scenario(i))
         return planner
 
-    def predict(
-        self,
-        observation: dict[str, np.ndarray],
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """SB3-style ``predict``: actions for a (batched or single) Dict observation.
+    def _act(self, index: int, obs: dict[str, np.ndarray], episode_start: bool) -> np.ndarray:
+        check_observation(obs, self.facts.observation_space)
+        pose = np.asarray(obs[EGO], dtype=float)
+        last = self._last_pose[index]
+        if last is not None and not episode_start:
+            v_max = float(np.max(np.abs(self.model.control_upper)))
+            if np.hypot(*(pose[:2] - last[:2])) > 3 * v_max * self.config.nmpc.dt + 0.5:
+                episode_start = True  # the caller reset the env without telling us
+        u, info = self._planner(index, episode_start).act(obs)
+        self._last_pose[index] = pose
+        self.last_info[index] = info
+        return u
 
-        Raises ``TypeError`` for a flattened observation and ``ValueError`` naming the keys
-        that are missing or do not match the env the policy was built for.
-        """
-        per_env, batched = split_observation(observation)
-        if len(per_env) != self.n_envs:
-            raise ValueError(
-                f"policy was built for {self.n_envs} envs, got {len(per_env)} observations"
-            )
-        actions, overlays = [], []
-        for i, obs_i in enumerate(per_env):
-            check_observation(obs_i, self.facts.observation_space)
-            start = bool(episode_start[i]) if episode_start is not None else False
-            pose = np.asarray(obs_i["ego"], dtype=float)
-            last = self._last_pose[i]
-            if last is not None and episode_start is None:
-                v_max = float(np.max(np.abs(self.model.control_upper)))
-                if np.hypot(*(pose[:2] - last[:2])) > 3 * v_max * self.config.nmpc.dt + 0.5:
-                    start = True  # the caller reset the env without telling us
-            planner = self._planner(i, start)
-            u, info = planner.act(obs_i)
-            self._last_pose[i] = pose
-            self.last_info[i] = info
-            overlays.append(Overlay(info["plan"], info["risk_ellipses"], self.policy_name))
-            actions.append(u.astype(np.float32))
+    def _after_predict(self) -> None:
         if self._overlays:
-            self._view.set_overlays(overlays)
-        return (np.stack(actions) if batched else actions[0]), state
+            self._view.set_overlays(
+                [
+                    Overlay(info["plan"], info["risk_ellipses"], self.policy_name)
+                    for info in self.last_info
+                ]
+            )
 
     def stats(self) -> list[dict[str, int]]:
         """Counts per env: solves, solver failures, fallbacks, stalls, Hybrid A* searches,
