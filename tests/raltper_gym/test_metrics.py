@@ -9,7 +9,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from raltper_gym.metrics import EpisodeMetrics, clopper_pearson, episode_metrics
+from raltper_gym.metrics import (
+    MAX_JERK_MPS3,
+    MAX_LON_JERK_MPS3,
+    EpisodeMetrics,
+    clopper_pearson,
+    episode_metrics,
+    jerk_violations,
+    min_time_to_collision,
+    route_progress,
+)
 
 
 def _infos() -> list[dict[str, object]]:
@@ -110,3 +119,60 @@ def test_clopper_pearson_brackets_the_rate_symmetrically(kn: tuple[int, int]) ->
         lo2, hi2 = clopper_pearson(n - k, n)
         assert lo2 == pytest.approx(1.0 - hi, abs=1e-9)
         assert hi2 == pytest.approx(1.0 - lo, abs=1e-9)
+
+
+def test_field_metrics_of_the_hand_episode() -> None:
+    infos = [{**i, "distance_to_goal": d} for i, d in zip(_infos(), (8.0, 6.0, 4.0, 2.0))]
+    m = episode_metrics(infos, ACTIONS, 0.1, poses=POSES, initial_info={"distance_to_goal": 10.0})
+    assert m.offroad_steps == 2
+    # clearances 2.0, 1.5, 0.5, 1.0 at 0.1 s steps: closing 5 m/s then 10 m/s, then opening
+    assert m.min_ttc_s == pytest.approx(min(1.5 / 5.0, 0.5 / 10.0))
+    assert m.progress == pytest.approx(1.0 - 2.0 / 10.0)
+    # POSES jump 5 m, stand, jump 5 m, stand: huge jerks on each of the 2 third differences
+    assert (m.lon_jerk_violations, m.jerk_violations) == (2, 2)
+
+
+def test_time_to_collision_by_hand() -> None:
+    t = [0.0, 0.5, 1.0, 1.5]
+    # closes at 1 m/s (TTC 2.5 / 1), then at 2 m/s (TTC 1.5 / 2 = 0.75 s), then opens
+    assert min_time_to_collision([3.0, 2.5, 1.5, 4.0], t) == pytest.approx(0.75)
+    assert min_time_to_collision([1.0, 2.0, 3.0, 4.0], t) == math.inf  # never closing
+    assert min_time_to_collision([1.0, 0.0, 0.5, 1.0], t) == 0.0  # contact
+    assert min_time_to_collision([math.inf] * 4, t) == math.inf  # nothing to hit
+    assert min_time_to_collision([], []) == math.inf
+    with pytest.raises(ValueError, match="one time per clearance"):
+        min_time_to_collision([1.0, 2.0], [0.0])
+
+
+def _straight(speeds: list[float], dt: float) -> np.ndarray:
+    """Poses along +x driven at ``speeds`` (one per step), heading 0."""
+    x = np.concatenate([[0.0], np.cumsum(np.asarray(speeds) * dt)])
+    return np.stack([x, np.zeros_like(x), np.zeros_like(x)], axis=1)
+
+
+def test_jerk_violations_by_hand() -> None:
+    dt = 0.1
+    # constant acceleration 1 m/s²: zero jerk, no violation
+    assert jerk_violations(_straight([0.1 * k for k in range(10)], dt), dt) == (0, 0)
+    # a ramp in acceleration of 3 m/s³ (below both limits), then of 6 m/s³ (between them)
+    a3 = [0.5 * 3.0 * (k * dt) ** 2 for k in range(10)]
+    assert jerk_violations(_straight(a3, dt), dt) == (0, 0)
+    a6 = [0.5 * 6.0 * (k * dt) ** 2 for k in range(10)]
+    lon, total = jerk_violations(_straight(a6, dt), dt)
+    assert lon == 8 and total == 0  # 6 > 4.13 on every one of the T - 2 = 8 values; 6 < 8.37
+    a9 = [0.5 * 9.0 * (k * dt) ** 2 for k in range(10)]
+    assert jerk_violations(_straight(a9, dt), dt) == (8, 8)  # Δ³ of T + 1 = 11 poses: 8 values
+    # driving backwards at the same profile is the same jerk
+    back = _straight(a6, dt)
+    back[:, 2] = math.pi
+    back[:, 0] *= -1
+    assert jerk_violations(back, dt)[0] == 8
+    assert jerk_violations(_straight([1.0, 1.0], dt), dt) == (0, 0)  # too short
+    assert MAX_LON_JERK_MPS3 == 4.13 and MAX_JERK_MPS3 == 8.37
+
+
+def test_route_progress_by_hand() -> None:
+    assert route_progress(10.0, 2.5) == pytest.approx(0.75)
+    assert route_progress(10.0, 12.0) == pytest.approx(-0.2)
+    assert math.isnan(route_progress(None, 2.0))
+    assert math.isnan(route_progress(0.0, 0.0))
