@@ -2,7 +2,7 @@
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-PKGS   := raltper_gym planners
+PKGS   := raltper_gym planners raltper_eval
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 

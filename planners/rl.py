@@ -98,12 +98,12 @@ def train(
     progress_bar: bool = True,
     torch_threads: int = 1,
     command: list[str] | None = None,
-    evaluate: bool = True,
 ) -> TrainResult:
     """Train ``algo`` on ``env_id`` and save ``out`` (``.zip``) and ``out.json``.
 
-    The JSON records the exact command, seed, timesteps, wall time and package versions,
-    and (``evaluate=True``) the metrics of deterministic rollouts on :data:`EVAL_SEEDS`.
+    The JSON records the exact command, seed, timesteps, wall time and package versions.
+    (``raltper train`` adds the metrics of deterministic rollouts with
+    ``raltper_eval.agents.record_evaluation``; the planners do not depend on the evaluation.)
     """
     if int(timesteps) < 1:
         raise ValueError(f"timesteps must be >= 1, got {timesteps}")
@@ -151,42 +151,7 @@ def train(
     record_path = out.with_suffix(".json")
     record_path.write_text(json.dumps(record, indent=2, default=str))
     env.close()
-    if evaluate:
-        record = record_evaluation(out, env_id, algo)
     return TrainResult(out, record_path, record)
-
-
-#: seeds of the evaluation recorded beside a trained model (never used for training)
-EVAL_SEEDS = tuple(range(1000, 1010))
-
-
-def evaluate_agent(
-    algo: str, model_path: str | Path, env_id: str, seeds: tuple[int, ...] = EVAL_SEEDS
-) -> dict[str, Any]:
-    """Deterministic rollouts of a saved agent on ``seeds``; the metrics recorded in its JSON.
-
-    Each episode runs through :func:`planners.evaluation.run_episode` (a fresh env per seed),
-    the same code path as ``raltper evaluate --policy algo:PATH``.
-    """
-    from planners.evaluation import run_episode
-
-    rows = [run_episode(env_id, f"{algo}:{model_path}", s, keep_trajectory=False) for s in seeds]
-    keys = ("success", "collision", "steps", "path_length_m", "min_clearance_m")
-    return {
-        "seeds": list(seeds),
-        "episodes": [{k: rows[i].get(k) for k in keys} for i in range(len(rows))],
-        "success_rate": float(np.mean([bool(r["success"]) for r in rows])),
-        "collision_rate": float(np.mean([bool(r["collision"]) for r in rows])),
-    }
-
-
-def record_evaluation(model_path: str | Path, env_id: str, algo: str) -> dict[str, Any]:
-    """Evaluate a saved model on :data:`EVAL_SEEDS` and store the result in its JSON record."""
-    record_path = Path(model_path).with_suffix(".json")
-    record = json.loads(record_path.read_text()) if record_path.exists() else {}
-    record["evaluation"] = evaluate_agent(algo, model_path, env_id)
-    record_path.write_text(json.dumps(record, indent=2, default=str))
-    return dict(record)
 
 
 def pretrained_path(algo: str, env_id: str) -> Path:

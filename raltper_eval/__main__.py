@@ -1,0 +1,5 @@
+"""``python -m raltper_eval``: the ``raltper`` command."""
+
+from raltper_eval.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,385 @@
+"""The ``raltper`` command: ``demo``, ``envs``, ``evaluate``, ``train``, ``bench``.
+
+The heavy imports (planners, CasADi solvers, torch) happen inside each command, so that
+``raltper --help`` is instant. Errors a user can fix print one line on stderr and exit with
+status 2, before any episode runs; no traceback wall. The harness computes and returns; this
+module prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["env_descriptions", "main"]
+
+
+class UsageError(Exception):
+    """A mistake the user can fix; printed as one line."""
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows every option's default, except for required options (they have none)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.required or action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+
+POLICY_HELP = (
+    "policy name: raltper, raltper-halfspace, disk, nominal, astar, random, ppo, sac "
+    "(the shipped model), ppo:PATH, sac:PATH; repeat for several"
+)
+
+
+def _parser() -> argparse.ArgumentParser:
+    fmt = _Formatter
+    p = argparse.ArgumentParser(
+        prog="raltper",
+        description="Risk-aware local trajectory planning: environments, planners, evaluation.",
+        formatter_class=fmt,
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    demo = sub.add_parser(
+        "demo",
+        help="the paper's comparisons on both envs, with plots and a GIF",
+        formatter_class=fmt,
+    )
+    demo.add_argument("--out", default="runs/demo", help="output folder (replaced on a rerun)")
+    demo.add_argument("--episodes", type=int, default=10, help="seeds per env (>= 1)")
+    demo.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+
+    sub.add_parser("envs", help="list the registered Raltper environment ids", formatter_class=fmt)
+
+    ev = sub.add_parser(
+        "evaluate", help="identical rollouts of several policies on one env", formatter_class=fmt
+    )
+    ev.add_argument("--env", required=True, help="environment id, e.g. RaltperLane-v0")
+    ev.add_argument("--policy", action="append", required=True, help=POLICY_HELP)
+    ev.add_argument("--episodes", type=int, default=10, help="seeds per policy")
+    ev.add_argument("--seed", type=int, default=0, help="first seed; episodes use S, S+1, ...")
+    ev.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    ev.add_argument(
+        "--backend",
+        choices=("serial", "process", "ray"),
+        default=None,
+        help="executor (default: process with several workers, else serial)",
+    )
+    ev.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster to attach to: auto, HOST:PORT or ray://HOST:10001 (default: "
+        "$RAY_ADDRESS, else a local Ray); needs --backend ray",
+    )
+    ev.add_argument(
+        "--env-config", default=None, help="env config as JSON or @file.json, e.g. '{\"dt\": 0.1}'"
+    )
+    ev.add_argument(
+        "--policy-config",
+        default=None,
+        help="RaltperConfig fields for the MPC policies as JSON or @file.json, "
+        "e.g. '{\"horizon\": 20}'",
+    )
+    ev.add_argument(
+        "--realtime",
+        action="store_true",
+        help="compute-aware: an action takes effect after the policy's compute time",
+    )
+    ev.add_argument(
+        "--compute-model",
+        default=None,
+        help="with --realtime: measured (wall time of predict), fixed:MS or per-iteration:MS "
+        "(default: measured)",
+    )
+    again = ev.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume", action="store_true", help="continue the run in --out (same settings)"
+    )
+    again.add_argument(
+        "--overwrite", action="store_true", help="replace the run in --out (its files only)"
+    )
+    ev.add_argument("--alpha", default=None, help="comma-separated α values: an α sweep")
+    ev.add_argument(
+        "--out", default=None, help="folder for episodes.csv, summary.json, manifest.json, plots"
+    )
+    ev.add_argument("--plot-seed", type=int, default=None, help="seed whose trajectories to plot")
+    ev.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+    ev.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
+
+    tr = sub.add_parser("train", help="train an SB3 agent (extra [rl])", formatter_class=fmt)
+    tr.add_argument("--algo", choices=("ppo", "sac"), required=True, help="algorithm")
+    tr.add_argument("--env", required=True, help="environment id")
+    tr.add_argument("--timesteps", type=int, required=True, help="environment steps to train")
+    tr.add_argument("--seed", type=int, default=0, help="training seed")
+    tr.add_argument("--out", required=True, help="model path (.zip); a .json record goes beside")
+    tr.add_argument("--tensorboard", default=None, help="tensorboard log folder")
+    tr.add_argument("--threads", type=int, default=1, help="torch threads")
+    tr.add_argument("--no-progress", action="store_true", help="no progress display")
+
+    be = sub.add_parser("bench", help="env and planner speed benchmarks", formatter_class=fmt)
+    be.add_argument("--out", default=None, help="folder for the benchmark tables (markdown)")
+    return p
+
+
+# ------------------------------------------------------------------------------ helpers
+def _check_env_id(env_id: str) -> None:
+    import gymnasium as gym
+
+    import raltper_gym  # noqa: F401
+
+    if env_id not in gym.registry:
+        known = ", ".join(sorted(i for i in gym.registry if i.startswith("Raltper")))
+        raise UsageError(f"unknown env id {env_id!r}; known ids: {known}")
+
+
+def _json_arg(text: str | None, flag: str) -> dict[str, Any] | None:
+    """``--flag JSON`` or ``--flag @file``: a JSON object, or a one-line ``UsageError``."""
+    if text is None:
+        return None
+    source = "JSON"
+    if text.startswith("@"):
+        path = Path(text[1:])
+        try:
+            text = path.read_text()
+        except OSError as err:
+            raise UsageError(f"{flag}: cannot read {path} ({err.strerror or err})") from err
+        source = str(path)
+    try:
+        value = json.loads(text)
+    except ValueError as err:
+        raise UsageError(f"{flag}: {source} is not valid JSON ({err})") from err
+    if not isinstance(value, dict):
+        raise UsageError(f"{flag} must be a JSON object ({{...}}), got {type(value).__name__}")
+    return value
+
+
+def _check_out_file(path: Path) -> None:
+    """The folder of ``path`` exists (or is created) and takes a file."""
+    import tempfile
+
+    folder = path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".raltper-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise UsageError(f"--out {path}: cannot write in {folder} ({err.strerror or err})") from err
+
+
+def env_descriptions() -> dict[str, str]:
+    """Registered ``Raltper*`` ids -> one line: the first line of the env module's docstring
+    (without its ``ID:`` prefix), else the first prose line of the env class's docstring."""
+    import inspect
+
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    import raltper_gym  # noqa: F401
+
+    out = {}
+    for env_id in sorted(i for i in gym.registry if i.startswith("Raltper")):
+        entry = gym.registry[env_id].entry_point
+        line = ""
+        try:
+            creator = load_env_creator(entry) if isinstance(entry, str) else entry
+            module = inspect.getmodule(creator)
+            docs = [inspect.getdoc(module) or "", inspect.getdoc(creator) or ""]
+        except Exception as err:  # an env whose extra is missing still gets listed
+            docs = [f"(cannot import: {' '.join(str(err).split())})"]
+        for doc in docs:
+            lines = [s.strip() for s in doc.splitlines() if s.strip() and not s.startswith("#")]
+            if lines:
+                line = lines[0]
+                break
+        prefix = f"{env_id}:"
+        out[env_id] = line[len(prefix) :].strip() if line.startswith(prefix) else line
+    return out
+
+
+# ------------------------------------------------------------------------------ commands
+def _envs(args: argparse.Namespace) -> int:
+    descriptions = env_descriptions()
+    width = max(len(i) for i in descriptions) if descriptions else 0
+    for env_id, text in descriptions.items():
+        print(f"{env_id:<{width}}  {text}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    _check_env_id(args.env)
+    env_config = _json_arg(args.env_config, "--env-config")
+    policy_config = _json_arg(args.policy_config, "--policy-config")
+    if args.compute_model is not None and not args.realtime:
+        raise UsageError("--compute-model needs --realtime")
+    realtime: Any = (args.compute_model or "measured") if args.realtime else None
+    from raltper_eval.evaluate import evaluate, parse_alphas
+    from raltper_eval.progress import Progress
+    from raltper_eval.tables import console, print_summary, print_sweep
+
+    bar = Progress(f"{args.env}", 0, enabled=not args.no_progress)
+    with bar:
+        res = evaluate(
+            args.env,
+            args.policy,
+            episodes=args.episodes,
+            seed=args.seed,
+            workers=args.workers,
+            backend=args.backend,
+            out=args.out,
+            alpha_values=parse_alphas(args.alpha),
+            env_config=env_config,
+            policy_config=policy_config,
+            realtime=realtime,
+            address=args.address,
+            resume=args.resume,
+            overwrite=args.overwrite,
+            plot_seed=args.plot_seed,
+            plots=not args.no_plots,
+            callback=bar,
+            command=["raltper", *argv],
+        )
+    title = f"{args.env}: {args.episodes} episodes from seed {args.seed} ({res.backend}, "
+    title += f"{res.wall_s:.0f} s)"
+    out = console()
+    print_summary(res.summary, out=out, title=title)
+    if res.sweep is not None:
+        print_sweep(res.sweep, out=out)
+    if res.errors:
+        first = res.errors[0]
+        print(
+            f"warning: {len(res.errors)} episode(s) raised, e.g. {first['policy']} seed "
+            f"{first['seed']}: {first['error']}",
+            file=sys.stderr,
+        )
+    if res.out is not None:
+        kept = f" ({res.resumed} kept from the earlier run)" if res.resumed else ""
+        print(f"wrote {len(res.rows)} rows to {res.out / 'episodes.csv'}{kept}, summary.json")
+    return 0
+
+
+def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    _check_env_id(args.env)
+    if args.timesteps < 1:
+        raise UsageError("--timesteps must be >= 1")
+    out = Path(args.out)
+    _check_out_file(out.with_suffix(".zip"))
+    try:
+        from raltper_eval.agents import EVAL_SEEDS, train_and_record
+    except ImportError as err:
+        raise UsageError(str(err)) from err
+    from raltper_eval.progress import Progress
+
+    with Progress(f"evaluating on seeds {EVAL_SEEDS[0]}..{EVAL_SEEDS[-1]}", len(EVAL_SEEDS),
+                  enabled=not args.no_progress) as bar:  # fmt: skip
+        result = train_and_record(
+            args.algo,
+            args.env,
+            args.timesteps,
+            args.seed,
+            out,
+            callback=bar,
+            tensorboard=args.tensorboard,
+            progress_bar=not args.no_progress,
+            torch_threads=args.threads,
+            command=["raltper", *argv],
+        )
+    print(f"saved {result.model_path} and {result.record_path}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    if args.episodes < 1:
+        raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
+    import time
+
+    from raltper_eval.demo import run_demo
+    from raltper_eval.progress import Progress
+    from raltper_eval.tables import console, print_summary
+
+    t0 = time.perf_counter()
+    bars: list[Progress] = []
+
+    def progress(env_id: str, total: int) -> Progress:
+        bars.append(Progress(env_id, total))
+        return bars[-1].__enter__()
+
+    notes: list[str] = []
+    try:
+        results, files = run_demo(args.out, args.episodes, args.workers, progress=progress,
+                                  notes=notes)  # fmt: skip
+    finally:
+        for bar in bars:
+            bar.__exit__(None, None, None)
+    out = console()
+    out.rule("demo summary")
+    for note in notes:
+        out.print(f"note: {note}")
+    for res in results:
+        print_summary(res.summary, out=out, title=f"{res.env_id} ({res.wall_s:.0f} s)")
+    out.print(f"plots under {args.out}/<env>/; frames and animation: {', '.join(map(str, files))}")
+    out.print(f"demo finished in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from raltper_eval.bench import BENCHMARKS, run_bench
+    from raltper_eval.progress import Progress
+
+    with Progress("bench", len(BENCHMARKS)) as bar:
+
+        def step(name: str) -> None:
+            bar.advance(text=name)
+
+        results = run_bench(args.out, step=step)
+    for r in results:
+        if r.skipped:
+            print(f"note: {r.skipped}")
+    if args.out is not None and any(r.saved for r in results):
+        print(f"wrote the tables under {args.out}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``raltper`` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import gymnasium as gym
+
+    try:
+        if args.command == "train":
+            return _train(args, argv)
+        if args.command == "evaluate":
+            return _evaluate(args, argv)
+        if args.command == "demo":
+            return _demo(args)
+        if args.command == "envs":
+            return _envs(args)
+        return _bench(args)
+    except (
+        UsageError,
+        ValueError,
+        FileNotFoundError,
+        ImportError,
+        OSError,
+        gym.error.Error,
+    ) as err:
+        text = " ".join(str(err).split()) or type(err).__name__
+        print(f"raltper {args.command}: error: {text}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"raltper {args.command}: interrupted; finished episodes are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,550 @@
+"""One episode, one row: the task every executor runs.
+
+:func:`run_episode` rolls one policy out on a fresh env reset with one seed and returns one
+row of ``episodes.csv`` (:data:`CSV_COLUMNS`); :class:`EpisodeTask` holds its arguments and
+:func:`run_task` is the one function the executors call. Policies are built in one place,
+:func:`build_policy` (the only call into :mod:`planners` that builds one).
+
+Determinism: every column but the :data:`TIMING_COLUMNS` is a function of the task alone
+(the env's seed fixes the world, the policies are deterministic and their solvers budget
+iterations, not seconds), so serial, process and Ray runs, repeated runs and runs on a
+loaded machine give the same rows. Exception: ``realtime`` with the ``measured`` compute
+model, which makes the actions depend on how fast the machine is.
+
+Compute-aware mode (``realtime``, :class:`ComputeModel`), in simulation steps of ``dt``:
+
+* the policy is asked at step ``t`` with the observation of step ``t`` and charged ``c``
+  milliseconds (``measured``: the wall time of ``predict``; ``fixed:MS``: ``MS``;
+  ``per-iteration:MS``: ``MS`` × ``last_info["iterations"]``, 0 for a policy that reports no
+  iterations);
+* its action takes effect after ``d = ceil(c / dt)`` steps: it is applied on steps
+  ``t + d, t + d + 1, …`` until the next action lands (``d = 0``, i.e. ``c = 0``, applies it
+  at once, as without ``realtime``; any ``0 < c <= dt`` gives one step of latency);
+* meanwhile the previously applied action is held (before the first action lands: the zero
+  action, clipped into the action space), and the policy is not asked again until its
+  result has landed: it is next asked at step ``t + d`` with that step's observation;
+* a call with ``c > dt`` (``d >= 2``) is a deadline miss (column ``deadline_misses``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import time
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields, is_dataclass, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import raltper_gym  # noqa: F401  (registers the env ids)
+from planners import RaltperConfig, make_policy
+from raltper_gym.metrics import episode_metrics
+
+__all__ = [
+    "CSV_COLUMNS",
+    "MPC_POLICIES",
+    "RISK_POLICIES",
+    "TIMING_COLUMNS",
+    "WORLD_STEPS",
+    "ComputeModel",
+    "EpisodeTask",
+    "build_policy",
+    "make_env",
+    "one_line",
+    "run_episode",
+    "run_task",
+]
+
+#: policies built on the RALTPER NMPC (``policy_config`` is a :class:`~planners.RaltperConfig`)
+MPC_POLICIES = ("raltper", "raltper-halfspace", "disk", "nominal")
+#: MPC policies whose constraints depend on α (the ones an α sweep varies)
+RISK_POLICIES = ("raltper", "raltper-halfspace", "disk")
+#: steps of the obstacle stream (after the reset) that identify an episode's world
+WORLD_STEPS = 20
+
+#: columns of ``episodes.csv``, in order
+CSV_COLUMNS = (
+    "env",
+    "policy",
+    "policy_name",
+    "seed",
+    "world",
+    "alpha",
+    "status",
+    "error",
+    "success",
+    "collision",
+    "offroad",
+    "cost",
+    "time_to_goal_s",
+    "duration_s",
+    "path_length_m",
+    "progress",
+    "min_clearance_m",
+    "min_ttc_s",
+    "mean_abs_jerk",
+    "lon_jerk_violations",
+    "jerk_violations",
+    "lane_departures",
+    "offroad_steps",
+    "steps",
+    "terminated",
+    "truncated",
+    "return",
+    "kappa",
+    "solves",
+    "solver_failures",
+    "fallbacks",
+    "stalls",
+    "replans",
+    "cap_hits",
+    "iterations_mean",
+    "iterations_total",
+    "solver_statuses",
+    "compute_model",
+    "policy_calls",
+    "busy_steps",
+    "deadline_misses",
+    "solve_ms_p50",
+    "solve_ms_p95",
+    "solve_ms_max",
+    "compute_ms_p50",
+    "compute_ms_p95",
+    "compute_ms_p99",
+    "compute_ms_max",
+    "wall_s",
+)
+#: columns that measure time on the machine: they differ between runs of the same seeds.
+#: ``solve_ms_*``: the solver's own time per solve (``last_info["solve_ms"]``, MPC policies);
+#: ``compute_ms_*``: wall time of each ``predict`` call, any policy; ``wall_s``: the episode.
+TIMING_COLUMNS = (
+    "solve_ms_p50",
+    "solve_ms_p95",
+    "solve_ms_max",
+    "compute_ms_p50",
+    "compute_ms_p95",
+    "compute_ms_p99",
+    "compute_ms_max",
+    "wall_s",
+)
+#: columns read back as text, booleans and integers (:func:`raltper_eval.records.read_episodes`)
+TEXT_COLUMNS: tuple[str, ...] = ("env", "policy", "policy_name", "world", "status", "error")
+TEXT_COLUMNS += ("solver_statuses", "compute_model")
+BOOL_COLUMNS: tuple[str, ...] = ("success", "collision", "offroad", "terminated", "truncated")
+INT_COLUMNS: tuple[str, ...] = ("seed", "steps", "lane_departures", "offroad_steps")
+INT_COLUMNS += ("lon_jerk_violations", "jerk_violations", "solves", "solver_failures")
+INT_COLUMNS += ("fallbacks", "stalls", "replans", "cap_hits", "iterations_total")
+INT_COLUMNS += ("policy_calls", "busy_steps", "deadline_misses")
+
+
+# ------------------------------------------------------------------------------ compute model
+@dataclass(frozen=True)
+class ComputeModel:
+    """How long a ``predict`` call takes in compute-aware (``realtime``) mode.
+
+    ``kind``: ``"measured"`` (the wall time of ``predict``), ``"fixed"`` (``ms`` per call) or
+    ``"per-iteration"`` (``ms`` per solver iteration, ``last_info["iterations"]``).
+    """
+
+    kind: str = "measured"
+    ms: float = 0.0  #: milliseconds per call (fixed) or per iteration (per-iteration)
+
+    KINDS = ("measured", "fixed", "per-iteration")
+
+    def __post_init__(self) -> None:
+        if self.kind not in self.KINDS:
+            raise ValueError(
+                f"--compute-model must be measured, fixed:MS or per-iteration:MS, got {self.kind!r}"
+            )
+        if not (math.isfinite(self.ms) and self.ms >= 0):
+            raise ValueError(f"--compute-model milliseconds must be >= 0, got {self.ms!r}")
+
+    @classmethod
+    def parse(cls, text: str | ComputeModel) -> ComputeModel:
+        """``"measured"``, ``"fixed:5"`` or ``"per-iteration:0.4"`` (milliseconds)."""
+        if isinstance(text, ComputeModel):
+            return text
+        kind, sep, ms = str(text).strip().partition(":")
+        if kind == "measured" and not sep:
+            return cls("measured")
+        if kind in ("fixed", "per-iteration") and sep:
+            try:
+                return cls(kind, float(ms))
+            except ValueError as err:
+                if "compute-model" in str(err):
+                    raise
+        raise ValueError(
+            f"--compute-model takes measured, fixed:MS or per-iteration:MS (milliseconds, "
+            f"e.g. fixed:40), got {text!r}"
+        )
+
+    def __str__(self) -> str:
+        return self.kind if self.kind == "measured" else f"{self.kind}:{self.ms:g}"
+
+    @property
+    def deterministic(self) -> bool:
+        """Whether the charge depends on the task alone (not on the machine)."""
+        return self.kind != "measured"
+
+    def charge_ms(self, wall_ms: float, info: Mapping[str, Any]) -> float:
+        """The compute time (ms) charged for one call that took ``wall_ms``."""
+        if self.kind == "measured":
+            return float(wall_ms)
+        if self.kind == "fixed":
+            return self.ms
+        iterations = info.get("iterations")
+        return self.ms * max(0, int(iterations)) if iterations is not None else 0.0
+
+
+def latency_steps(compute_ms: float, dt_s: float) -> int:
+    """``ceil(compute_ms / dt)``: steps until an action computed in ``compute_ms`` lands."""
+    ratio = float(compute_ms) / (1000.0 * float(dt_s))
+    return max(0, math.ceil(ratio - 1e-9))
+
+
+# ------------------------------------------------------------------------------ building
+def make_env(env_id: str, env_config: Mapping[str, Any] | None, **kwargs: Any) -> gym.Env:
+    """``gym.make(env_id, config=env_config)``; ``max_steps`` also sets the TimeLimit."""
+    if env_config:
+        kwargs["config"] = dict(env_config)
+        if "max_steps" in env_config:
+            kwargs["max_episode_steps"] = int(env_config["max_steps"])
+    return gym.make(env_id, **kwargs)
+
+
+def build_policy(
+    name: str, env: gym.Env, policy_config: Mapping[str, Any] | None, seed: int
+) -> Any:
+    """The policy ``name`` for ``env``: the one place the evaluation builds policies.
+
+    ``policy_config`` holds :class:`~planners.RaltperConfig` fields as plain values (nested
+    ``nmpc`` / ``astar`` as dicts) for the MPC names (:data:`MPC_POLICIES`); the others
+    ignore it. Unknown keys raise ``ValueError`` naming the valid ones.
+    """
+    config = None
+    if name in MPC_POLICIES and policy_config:
+        base = RaltperConfig()
+        valid = {f.name for f in fields(RaltperConfig)}
+        unknown = sorted(set(policy_config) - valid)
+        if unknown:
+            raise ValueError(
+                f"unknown policy setting(s) {', '.join(map(repr, unknown))}; valid RaltperConfig "
+                f"fields are: {', '.join(sorted(valid))}"
+            )
+        kw = dict(policy_config)
+        for nested in ("nmpc", "astar"):
+            value = kw.get(nested)
+            if isinstance(value, Mapping):
+                sub = getattr(base, nested)
+                sub_valid = {f.name for f in fields(sub)}
+                bad = sorted(set(value) - sub_valid)
+                if bad:
+                    raise ValueError(
+                        f"unknown {nested} setting(s) {', '.join(map(repr, bad))}; valid: "
+                        f"{', '.join(sorted(sub_valid))}"
+                    )
+                kw[nested] = replace(sub, **value)
+        config = replace(base, **kw)
+    return make_policy(name, env, config=config, seed=int(seed))
+
+
+def one_line(err: BaseException) -> str:
+    """``Type: message`` on one line."""
+    text = " ".join(str(err).split())
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
+
+
+# ------------------------------------------------------------------------------ worlds
+def _canonical(x: Any, out: list[bytes]) -> None:
+    """Append a byte representation of ``x`` that equal values share (floats to 1e-9)."""
+    if is_dataclass(x) and not isinstance(x, type):
+        out.append(type(x).__name__.encode())
+        for f in fields(x):
+            out.append(f.name.encode())
+            _canonical(getattr(x, f.name), out)
+    elif isinstance(x, np.ndarray) or isinstance(x, float | np.floating):
+        a = np.asarray(x)
+        if a.dtype.kind in "fc" or a.dtype.kind in "iub":
+            a = np.round(a.astype(float), 9) + 0.0  # + 0.0: -0.0 -> 0.0
+        out.append(repr(a.shape).encode() + a.tobytes())
+    elif isinstance(x, Mapping):
+        for k in sorted(x, key=str):
+            out.append(str(k).encode())
+            _canonical(x[k], out)
+    elif isinstance(x, list | tuple):
+        out.append(b"[%d" % len(x))
+        for v in x:
+            _canonical(v, out)
+    else:
+        out.append(repr(x).encode())
+
+
+class _WorldHash:
+    """The id of an episode's world: its scenario and the first :data:`WORLD_STEPS` steps of
+    its obstacle stream (true centres ``info["true_obstacles"]`` and the measured, masked
+    ``obs["obstacles"]``). Two seeds share an id when they draw the same world (a static map
+    without noise, e.g. the paper's open area, is one world whatever the seed)."""
+
+    def __init__(self, scenario: Any) -> None:
+        parts: list[bytes] = []
+        _canonical(scenario, parts)
+        self._h = hashlib.sha256(b"".join(parts))
+        self._steps = 0
+
+    def add(self, obs: Mapping[str, Any], info: Mapping[str, Any]) -> None:
+        if self._steps > WORLD_STEPS:
+            return
+        self._steps += 1
+        parts: list[bytes] = []
+        _canonical(np.asarray(info.get("true_obstacles", np.zeros((0, 2))), float), parts)
+        if isinstance(obs, Mapping) and "obstacles" in obs:
+            meas = np.asarray(obs["obstacles"], dtype=float)
+            mask = np.asarray(obs.get("obstacles_mask", np.ones(len(meas))), bool)
+            _canonical(meas[mask], parts)
+        self._h.update(b"".join(parts))
+
+    def hexdigest(self) -> str:
+        return self._h.hexdigest()[:16]
+
+
+# ------------------------------------------------------------------------------ one episode
+@dataclass(frozen=True)
+class EpisodeTask:
+    """The arguments of one :func:`run_episode` call (picklable, for every executor)."""
+
+    env_id: str
+    policy_name: str
+    seed: int
+    env_config: Mapping[str, Any] | None = None
+    policy_config: Mapping[str, Any] | None = None
+    label: str | None = None
+    keep_trajectory: bool = True
+    realtime: ComputeModel | None = None
+
+    @property
+    def key(self) -> tuple[str, int]:
+        """``(policy label, seed)``: what identifies the task's row."""
+        return (self.label or self.policy_name, int(self.seed))
+
+    def kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`run_episode`."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def run_task(task: EpisodeTask) -> dict[str, Any]:
+    """The one task function every executor runs: :func:`run_episode` of ``task``."""
+    return run_episode(**task.kwargs())
+
+
+def _percentile(values: Sequence[float] | np.ndarray, q: float) -> float:
+    a = np.asarray(values, dtype=float)
+    a = a[np.isfinite(a)]
+    return float(np.percentile(a, q)) if a.size else math.nan
+
+
+def run_episode(
+    env_id: str,
+    policy_name: str,
+    seed: int,
+    env_config: Mapping[str, Any] | None = None,
+    policy_config: Mapping[str, Any] | None = None,
+    *,
+    label: str | None = None,
+    keep_trajectory: bool = True,
+    realtime: ComputeModel | str | None = None,
+    policy_kwargs: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Roll out ``policy_name`` on a fresh ``env_id`` reset with ``seed``; one result row.
+
+    Args:
+        env_id: a registered id, e.g. ``"RaltperLane-v0"``.
+        policy_name: a name :func:`planners.make_policy` takes (``raltper``, ``astar``,
+            ``ppo:PATH``, …).
+        seed: the episode's seed (``env.reset(seed=seed)``, and the ``random`` policy's).
+        env_config: the env's ``config=`` (checked merge); ``max_steps`` also sets the
+            TimeLimit.
+        policy_config: :class:`~planners.RaltperConfig` fields for the MPC policies, e.g.
+            ``{"alpha": 0.05, "nmpc": {"max_iter": 200}}``; ignored by the others.
+        label: the row's ``policy`` column (default ``policy_name``), e.g. ``raltper@alpha=0.05``.
+        keep_trajectory: add ``row["trajectory"]`` (not a CSV column) with ``poses``
+            ``(T+1, 3)``, ``time`` ``(T,)`` s, ``clearance`` ``(T,)`` m, ``solve_ms`` (one per
+            solve, empty for non-MPC policies), ``compute_ms`` (one per ``predict`` call) and
+            ``obstacles`` (true centres, ``(T, n, 2)``).
+        realtime: a :class:`ComputeModel` (or its text, ``"fixed:40"``) for the compute-aware
+            mode described in the module docstring; ``None``: every action at once.
+        policy_kwargs: the former name of ``policy_config`` (merged under it).
+
+    Whatever the policy raises during the episode (an ``Exception``) is recorded in the
+    row (``status = "error"``, ``error`` = the message) with the metrics of the steps done;
+    it does not propagate, so a sweep goes on. ``KeyboardInterrupt`` does propagate.
+    """
+    t0 = time.perf_counter()
+    if policy_kwargs is not None:
+        policy_config = {**policy_kwargs, **(policy_config or {})}
+    model = ComputeModel.parse(realtime) if realtime is not None else None
+    row: dict[str, Any] = {
+        "env": env_id,
+        "policy": label or policy_name,
+        "policy_name": policy_name,
+        "seed": int(seed),
+        "world": "",
+        "alpha": math.nan,
+        "status": "ok",
+        "error": "",
+        "compute_model": "" if model is None else str(model),
+    }
+    infos: list[dict[str, Any]] = []
+    actions: list[np.ndarray] = []
+    poses: list[np.ndarray] = []
+    solve_ms: list[float] = []
+    compute_ms: list[float] = []
+    iterations: list[int] = []
+    statuses: Counter[str] = Counter()
+    info_reset: dict[str, Any] | None = None
+    calls = busy = misses = 0
+    terminated = truncated = False
+    ret = 0.0
+    dt = 0.1
+    kappa = math.nan
+    policy: Any = None
+    env: gym.Env | None = None
+    world: _WorldHash | None = None
+    try:
+        env = make_env(env_id, env_config)
+        base = env.unwrapped
+        dt = float(getattr(base, "dt", dt))
+        policy = build_policy(policy_name, env, policy_config, int(seed))
+        if policy_name in RISK_POLICIES:
+            cfg_alpha = (policy_config or {}).get("alpha")
+            env_alpha = getattr(base, "config", {}).get("alpha", math.nan)
+            row["alpha"] = float(cfg_alpha if cfg_alpha is not None else env_alpha)
+        space = env.action_space
+        low = np.asarray(getattr(space, "low", -np.inf), dtype=float)
+        high = np.asarray(getattr(space, "high", np.inf), dtype=float)
+        obs, info_reset = env.reset(seed=int(seed))
+        world = _WorldHash(getattr(base, "scenario", None))
+        world.add(obs, info_reset)
+        policy.reset()
+        poses.append(np.asarray(obs["ego"], dtype=float).copy())
+        applied = np.clip(np.zeros(space.shape or (), dtype=float), low, high)
+        pending: tuple[np.ndarray, int] | None = None  # (action, step it lands on)
+        start = np.ones(1, dtype=bool)
+        k = 0
+        while not (terminated or truncated):
+            if pending is not None and pending[1] <= k:
+                applied, pending = pending[0], None
+            if pending is None:
+                tc = time.perf_counter()
+                action, _ = policy.predict(obs, None, start, True)
+                wall_ms = 1000.0 * (time.perf_counter() - tc)
+                start = np.zeros(1, dtype=bool)
+                calls += 1
+                compute_ms.append(wall_ms)
+                last = getattr(policy, "last_info", None)
+                info0: Mapping[str, Any] = last[0] if last else {}
+                if "solve_ms" in info0 or "solver_status" in info0:
+                    statuses[str(info0.get("solver_status", info0.get("status", "?")))] += 1
+                    solve_ms.append(float(info0.get("solve_ms", math.nan)))
+                    iterations.append(int(info0.get("iterations", -1)))
+                    if math.isnan(kappa):
+                        kappa = float(info0.get("kappa", math.nan))
+                action = np.clip(np.asarray(action, dtype=float), low, high)
+                delay = 0 if model is None else latency_steps(model.charge_ms(wall_ms, info0), dt)
+                misses += int(delay >= 2)
+                if delay == 0:
+                    applied = action
+                else:
+                    pending = (action, k + delay)
+            else:
+                busy += 1
+            obs, reward, terminated, truncated, info = env.step(applied.astype(space.dtype))
+            world.add(obs, info)
+            actions.append(applied.copy())
+            infos.append(info)
+            poses.append(np.asarray(obs["ego"], dtype=float).copy())
+            ret += float(reward)
+            k += 1
+    except Exception as err:
+        row["status"] = "error"
+        row["error"] = one_line(err)
+    finally:
+        if env is not None:
+            with contextlib.suppress(Exception):
+                env.close()
+
+    m = episode_metrics(infos, actions, dt, poses=poses if poses else None, initial_info=info_reset)
+    row.update(m.as_dict())
+    stats: dict[str, int] = {}
+    if policy is not None and callable(getattr(policy, "stats", None)):
+        with contextlib.suppress(Exception):
+            stats = dict(policy.stats()[0])
+    its = [i for i in iterations if i >= 0]
+    row.update(
+        {
+            "world": world.hexdigest() if world is not None else "",
+            "terminated": bool(terminated),
+            "truncated": bool(truncated),
+            "return": ret,
+            "kappa": kappa,
+            "solves": int(stats.get("solves", 0)),
+            "solver_failures": int(stats.get("failures", 0)),
+            "fallbacks": int(stats.get("fallbacks", 0)),
+            "stalls": int(stats.get("stalls", 0)),
+            "replans": int(stats.get("replans", 0)),
+            "cap_hits": int(stats.get("cap_hits", 0)),
+            "iterations_mean": float(np.mean(its)) if its else math.nan,
+            "iterations_total": int(sum(its)),
+            "solver_statuses": json.dumps(dict(sorted(statuses.items()))),
+            "policy_calls": calls,
+            "busy_steps": busy,
+            "deadline_misses": misses,
+            "solve_ms_p50": _percentile(solve_ms, 50),
+            "solve_ms_p95": _percentile(solve_ms, 95),
+            "solve_ms_max": _percentile(solve_ms, 100),
+            "compute_ms_p50": _percentile(compute_ms, 50),
+            "compute_ms_p95": _percentile(compute_ms, 95),
+            "compute_ms_p99": _percentile(compute_ms, 99),
+            "compute_ms_max": _percentile(compute_ms, 100),
+            "wall_s": time.perf_counter() - t0,
+        }
+    )
+    if keep_trajectory:
+        obstacles = [np.asarray(i.get("true_obstacles", np.zeros((0, 2))), float) for i in infos]
+        row["trajectory"] = {
+            "poses": np.array(poses, dtype=float) if poses else np.zeros((0, 3)),
+            "time": np.array([float(i.get("time", (k + 1) * dt)) for k, i in enumerate(infos)]),
+            "clearance": np.array([float(i.get("clearance", math.inf)) for i in infos]),
+            "solve_ms": np.array(solve_ms, dtype=float),
+            "compute_ms": np.array(compute_ms, dtype=float),
+            "obstacles": np.array(obstacles) if obstacles else np.zeros((0, 0, 2)),
+        }
+    return row
+
+
+def error_row(task: EpisodeTask, err: BaseException) -> dict[str, Any]:
+    """The row of a task whose worker died (:func:`run_task` itself never raises)."""
+    row: dict[str, Any] = dict.fromkeys(CSV_COLUMNS, math.nan)
+    row.update(
+        env=task.env_id,
+        policy=task.label or task.policy_name,
+        policy_name=task.policy_name,
+        seed=int(task.seed),
+        world="",
+        status="error",
+        error=one_line(err),
+        success=False,
+        collision=False,
+        offroad=False,
+        terminated=False,
+        truncated=False,
+        solver_statuses="{}",
+        compute_model="" if task.realtime is None else str(task.realtime),
+    )
+    row.update(dict.fromkeys(INT_COLUMNS, 0))
+    row["seed"] = int(task.seed)
+    return row
