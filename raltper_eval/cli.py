@@ -12,6 +12,7 @@ import argparse
 import json
 import os
 import sys
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,14 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose usage errors are one line on stderr (exit 2)."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        text = " ".join(message.split())
+        self.exit(2, f"{self.prog}: error: {text} (see {self.prog} --help)\n")
+
+
 POLICY_HELP = (
     "policy name: raltper, raltper-halfspace, disk, nominal, astar, random, ppo, sac "
     "(the shipped model), ppo:PATH, sac:PATH; repeat for several"
@@ -40,7 +49,7 @@ POLICY_HELP = (
 
 def _parser() -> argparse.ArgumentParser:
     fmt = _Formatter
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="raltper",
         description="Risk-aware local trajectory planning: environments, planners, evaluation.",
         formatter_class=fmt,
@@ -350,7 +359,10 @@ def _bench(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``raltper`` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as done:  # --help (0) or a usage error, printed as one line (2)
+        return int(done.code or 0) if not isinstance(done.code, str) else 2
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
     import gymnasium as gym

@@ -56,6 +56,7 @@ __all__ = [
     "build_policy",
     "make_env",
     "one_line",
+    "row_differences",
     "run_episode",
     "run_task",
 ]
@@ -548,3 +549,30 @@ def error_row(task: EpisodeTask, err: BaseException) -> dict[str, Any]:
     row.update(dict.fromkeys(INT_COLUMNS, 0))
     row["seed"] = int(task.seed)
     return row
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return bool(a == b)
+
+
+def row_differences(
+    a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]
+) -> dict[tuple[str, int], dict[str, tuple[Any, Any]]]:
+    """Where two runs' rows differ outside :data:`TIMING_COLUMNS`: ``{(policy, seed):
+    {column: (a, b)}}``; a (policy, seed) in only one run differs in ``"row"``. Empty when
+    the runs agree."""
+    cols = [c for c in CSV_COLUMNS if c not in TIMING_COLUMNS]
+    ka = {(str(r["policy"]), int(r["seed"])): r for r in a}
+    kb = {(str(r["policy"]), int(r["seed"])): r for r in b}
+    out: dict[tuple[str, int], dict[str, tuple[Any, Any]]] = {}
+    for key in sorted(set(ka) | set(kb)):
+        if key not in ka or key not in kb:
+            out[key] = {"row": (key in ka, key in kb)}
+            continue
+        diff = {c: (ka[key].get(c), kb[key].get(c)) for c in cols}
+        diff = {c: v for c, v in diff.items() if not _same(*v)}
+        if diff:
+            out[key] = diff
+    return out

@@ -60,7 +60,7 @@ def summary_tables(summary: Mapping[str, Any], title: str = "") -> list[Any]:
     title = title or str(summary.get("env", ""))
     outcomes = _table(
         f"{title}: outcomes",
-        ("policy", "n", "worlds", "success [95% CI]", "collision [95% CI]", "offroad", "errors"),
+        ("policy", "n/worlds", "success [95% CI]", "collision [95% CI]", "offroad", "errors"),
     )
     motion = _table(
         f"{title}: motion and safety",
@@ -74,8 +74,7 @@ def summary_tables(summary: Mapping[str, Any], title: str = "") -> list[Any]:
         solver = s.get("solve_ms_p50") is not None and math.isfinite(float(s["solve_ms_p50"]))
         outcomes.add_row(
             name,
-            str(s["n"]),
-            str(s.get("distinct_worlds", s["n"])),
+            f"{s['n']}/{s.get('distinct_worlds', s['n'])}",
             _rate(s, "success_rate"),
             _rate(s, "collision_rate"),
             _fmt(s["offroad_rate"]),

@@ -1,4 +1,4 @@
-"""The ``raltper`` command: one-line errors with a non-zero exit, and the happy paths."""
+"""The ``raltper`` command: one-line errors with exit 2 before any episode, and the happy paths."""
 
 from __future__ import annotations
 
@@ -9,20 +9,33 @@ from typing import Any
 
 import pytest
 
-import planners.evaluation as ev
-from raltper_gym.cli import main
+import raltper_eval.bench as bench
+import raltper_eval.rollout as rollout
+from raltper_eval.cli import main
 
 LANE = "RaltperLane-v0"
 
 
-def _one_line_error(capsys: pytest.CaptureFixture[str], *fragments: str) -> str:
+def _one_line_error(
+    capsys: pytest.CaptureFixture[str], *fragments: str, cmd: str = "evaluate"
+) -> str:
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err
     assert len(err.splitlines()) == 1, err
-    assert err.startswith("raltper evaluate: error:")
+    assert err.startswith(f"raltper {cmd}: error:"), err
     for fragment in fragments:
-        assert fragment in err
+        assert fragment in err, err
     return err
+
+
+@pytest.fixture
+def no_episode(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail the test if any episode runs."""
+
+    def ran(*args: Any, **kwargs: Any) -> dict[str, Any]:
+        raise AssertionError("an episode ran")
+
+    monkeypatch.setattr(rollout, "run_episode", ran)
 
 
 @pytest.mark.parametrize(
@@ -35,13 +48,54 @@ def _one_line_error(capsys: pytest.CaptureFixture[str], *fragments: str) -> str:
         (["--env", LANE, "--policy", "raltper", "--alpha", "0.1,x"], ("--alpha takes",)),
         (["--env", LANE, "--policy", "raltper", "--alpha", "1.5"], ("(0, 1)",)),
         (["--env", LANE, "--policy", "astar", "--workers", "0"], ("--workers must be >= 1",)),
+        (["--env", LANE, "--policy", "astar", "--env-config", "{dt: 1"], ("not valid JSON",)),
+        (["--env", LANE, "--policy", "astar", "--env-config", "@/nonexistent.json"],
+         ("cannot read /nonexistent.json",)),
+        (["--env", LANE, "--policy", "astar", "--env-config", "[1]"], ("a JSON object",)),
+        (["--env", LANE, "--policy", "astar", "--env-config", '{"nope": 1}'],
+         ("unknown config key",)),
+        (["--env", LANE, "--policy", "raltper", "--policy-config", '{"nope": 1}'],
+         ("unknown policy setting", "horizon")),
+        (["--env", LANE, "--policy", "astar", "--compute-model", "fixed:4"],
+         ("--compute-model needs --realtime",)),
+        (["--env", LANE, "--policy", "astar", "--realtime", "--compute-model", "fast"],
+         ("--compute-model takes",)),
+        (["--env", LANE, "--policy", "astar", "--address", "auto"], ("add --backend ray",)),
     ],
-)
+)  # fmt: skip
 def test_bad_input_is_one_line_and_exit_2(
-    argv: list[str], fragments: tuple[str, ...], capsys: pytest.CaptureFixture[str], tmp_path: Path
+    argv: list[str],
+    fragments: tuple[str, ...],
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    no_episode: None,
 ) -> None:
     assert main(["evaluate", *argv, "--out", str(tmp_path / "out")]) == 2
     _one_line_error(capsys, *fragments)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("out", ["/etc/hostname/sub", "/sys/raltper-x", "/proc/raltper-x"])
+def test_an_unwritable_out_is_refused(
+    out: str, capsys: pytest.CaptureFixture[str], no_episode: None
+) -> None:
+    argv = ["evaluate", "--env", LANE, "--policy", "random", "--episodes", "1", "--out", out]
+    assert main(argv) == 2
+    _one_line_error(capsys, f"--out {out}")
+
+
+def test_bad_model_files_fail_before_any_episode(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_episode: None
+) -> None:
+    pytest.importorskip("stable_baselines3")
+    from planners.rl import pretrained_path
+
+    junk = tmp_path / "junk.zip"
+    junk.write_bytes(b"junk bytes, not a zip" * 20)
+    for policy in (f"ppo:{junk}", f"sac:{pretrained_path('ppo', LANE)}"):
+        argv = ["evaluate", "--env", LANE, "--policy", policy, "--episodes", "1"]
+        assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+        _one_line_error(capsys, f"policy {policy!r} cannot run on {LANE}")
 
 
 def test_missing_ray_names_the_extra(
@@ -53,24 +107,65 @@ def test_missing_ray_names_the_extra(
     _one_line_error(capsys, "pip install 'raltper-gym[ray]'")
 
 
-def test_evaluate_command_writes_the_files(
+def test_evaluate_command_writes_the_files_and_refuses_to_overwrite(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     argv = ["evaluate", "--env", LANE, "--policy", "astar", "--policy", "random"]
     argv += ["--episodes", "2", "--seed", "7", "--backend", "serial", "--out", str(tmp_path)]
-    assert main([*argv, "--no-plots"]) == 0
-    out = capsys.readouterr().out
-    assert "astar" in out and "random" in out and "collision" in out
+    argv += ["--env-config", '{"max_steps": 20}', "--no-plots"]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert "astar" in captured.out and "random" in captured.out and "collision" in captured.out
+    assert "[4/4]" in captured.err  # the progress lines (stderr is not a terminal here)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["seed"] == 7 and summary["episodes"] == 2
     assert len((tmp_path / "episodes.csv").read_text().strip().splitlines()) == 1 + 4
     assert not list(tmp_path.glob("*.png"))
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["command"][:2] == ["raltper", "evaluate"]
+    assert manifest["env_config"] == {"max_steps": 20}
+
+    before = (tmp_path / "episodes.csv").read_text()
+    assert main(argv) == 2
+    _one_line_error(capsys, "not empty", "--resume", "--overwrite")
+    assert main([*argv, "--resume"]) == 0  # nothing left to run
+    assert "4 kept from the earlier run" in capsys.readouterr().out
+    other = [a if a != '{"max_steps": 20}' else '{"max_steps": 21}' for a in argv]
+    assert main([*other, "--resume"]) == 2
+    _one_line_error(capsys, "differs in 'env_config'")
+    assert (tmp_path / "episodes.csv").read_text() == before
+    assert main([*argv, "--resume", "--overwrite"]) == 2  # argparse: not allowed together
+    _one_line_error(capsys, "not allowed with")
+
+
+def test_policy_config_from_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = tmp_path / "raltper.json"
+    config.write_text(json.dumps({"horizon": 10, "alpha": 0.2}))
+    argv = ["evaluate", "--env", LANE, "--policy", "raltper", "--episodes", "1", "--backend"]
+    argv += ["serial", "--env-config", '{"max_steps": 3}', "--policy-config", f"@{config}"]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--no-plots"]) == 0
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert manifest["policies"][0]["config"] == {"horizon": 10, "alpha": 0.2}
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["policies"]["raltper"]["alpha"] == 0.2
+
+
+def test_realtime_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["evaluate", "--env", LANE, "--policy", "random", "--episodes", "1", "--backend"]
+    argv += ["serial", "--env-config", '{"max_steps": 9}', "--realtime", "--compute-model"]
+    argv += ["fixed:250", "--out", str(tmp_path), "--no-plots"]
+    assert main(argv) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["realtime"] == {"compute_model": "fixed:250", "deterministic": True}
+    assert summary["policies"]["random"]["deadline_misses"] == 3  # asked on steps 0, 3, 6
+    assert summary["policies"]["random"]["deadline_miss_rate"] == 1.0
+    assert "misses" in capsys.readouterr().out
 
 
 def test_ctrl_c_exits_130_and_keeps_rows(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    real = ev.run_episode
+    real = rollout.run_episode
     calls = {"n": 0}
 
     def interrupted(*args: Any, **kwargs: Any) -> dict[str, Any]:
@@ -79,26 +174,69 @@ def test_ctrl_c_exits_130_and_keeps_rows(
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(ev, "run_episode", interrupted)
+    monkeypatch.setattr(rollout, "run_episode", interrupted)
     argv = ["evaluate", "--env", LANE, "--policy", "astar", "--episodes", "3"]
     assert main([*argv, "--backend", "serial", "--out", str(tmp_path)]) == 130
     assert "interrupted" in capsys.readouterr().err
     assert len((tmp_path / "episodes.csv").read_text().strip().splitlines()) == 1 + 1
 
 
+def test_envs_lists_the_ids_with_a_line_each(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["envs"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    ids = [line.split()[0] for line in lines]
+    assert {"RaltperLane-v0", "RaltperOpenArea-v0"} <= set(ids) and ids == sorted(ids)
+    lane = next(line for line in lines if line.startswith("RaltperLane-v0"))
+    assert "single lane" in lane and "RaltperLane-v0:" not in lane
+    assert all(len(line.split(maxsplit=1)) == 2 for line in lines)  # every id has a description
+
+
+def test_help_shows_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "seeds per policy (default: 10)" in text
+    assert "first seed; episodes use S, S+1, ... (default: 0)" in text
+    assert "--resume" in text and "--compute-model" in text and "--address" in text
+
+
+@pytest.mark.parametrize("episodes", ["0", "-3"])
+def test_demo_rejects_no_episodes(episodes: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--episodes", episodes]) == 2
+    _one_line_error(capsys, "--episodes must be >= 1", cmd="demo")
+
+
+def test_usage_errors_are_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "--env", LANE]) == 2  # --policy missing
+    _one_line_error(capsys, "--policy", "--help")
+    assert main(["evaluate", "--env", LANE, "--policy", "x", "--episodes", "many"]) == 2
+    _one_line_error(capsys, "invalid int value")
+
+
+def test_train_checks_out_before_training(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "10"]
+    assert main([*argv, "--out", "/etc/hostname/model.zip"]) == 2
+    _one_line_error(capsys, "--out /etc/hostname/model.zip", cmd="train")
+
+
 def test_bench_runs_the_benchmarks_it_finds(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    bench = tmp_path / "benchmarks"
-    bench.mkdir()
-    (bench / "env_speed.py").write_text(
+    folder = tmp_path / "benchmarks"
+    folder.mkdir()
+    (folder / "env_speed.py").write_text(
         "def main(argv=None):\n    print('| env | steps/s |')\n    return 0\n"
     )
-    monkeypatch.setattr(ev, "BENCHMARK_DIR", bench)
+    monkeypatch.setattr(bench, "BENCHMARK_DIR", folder)
     assert main(["bench", "--out", str(tmp_path / "tables")]) == 0
-    out = capsys.readouterr().out
-    assert "| env | steps/s |" in out
-    assert "nmpc_speed.py not found" in out
+    captured = capsys.readouterr()
+    assert "| env | steps/s |" in captured.out
+    assert "nmpc_speed.py not found" in captured.out
+    assert "[2/2] bench: nmpc_speed" in captured.err  # a progress line per benchmark
     assert "steps/s" in (tmp_path / "tables" / "env_speed.md").read_text()
 
 
@@ -107,8 +245,10 @@ def test_demo_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert main(["demo", "--out", str(tmp_path), "--episodes", "1"]) == 0
     out = capsys.readouterr().out
     assert "RaltperLane-v0" in out and "RaltperOpenArea-v0" in out
+    assert out.count("RaltperLane-v0 (") == 3  # its three tables, each printed once
     for env_id in ("RaltperLane-v0", "RaltperOpenArea-v0"):
         summary = json.loads((tmp_path / env_id / "summary.json").read_text())
         assert {"raltper", "disk", "nominal", "astar"} <= set(summary["policies"])
         assert (tmp_path / env_id / "trajectories.png").exists()
     assert (tmp_path / "RaltperLane-v0" / "raltper_lane.gif").stat().st_size > 10_000
+    assert main(["demo", "--out", str(tmp_path), "--episodes", "1"]) == 0  # replaces its output

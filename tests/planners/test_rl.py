@@ -1,4 +1,4 @@
-"""Shipped SB3 agents load, act, and reproduce the metrics recorded beside them."""
+"""Shipped SB3 agents load and act (their recorded metrics: tests/raltper_eval/test_agents.py)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import raltper_gym  # noqa: F401
 pytest.importorskip("stable_baselines3")
 
 from planners import make_policy
-from planners.rl import evaluate_agent, pretrained_path
+from planners.rl import pretrained_path
 
 SHIPPED = [(a, e) for a in ("ppo", "sac") for e in ("RaltperLane-v0", "RaltperOpenArea-v0")]
 
@@ -47,20 +47,6 @@ def test_pretrained_loads_and_acts(algo: str, env_id: str) -> None:
     assert record["algo"] == algo and record["env"] == env_id
     assert record["command"][:2] == ["raltper", "train"]
     assert {"seed", "timesteps", "versions"} <= record.keys()
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize(("algo", "env_id"), _shipped())
-def test_recorded_metrics_reproduce(algo: str, env_id: str) -> None:
-    path = pretrained_path(algo, env_id)
-    recorded = json.loads(path.with_suffix(".json").read_text())["evaluation"]
-    again = evaluate_agent(algo, path, env_id, tuple(recorded["seeds"]))
-    assert again["success_rate"] == recorded["success_rate"]
-    assert again["collision_rate"] == recorded["collision_rate"]
-    for a, b in zip(again["episodes"], recorded["episodes"], strict=True):
-        assert a["success"] == b["success"] and a["collision"] == b["collision"]
-        assert a["steps"] == b["steps"]
-        assert a["path_length_m"] == pytest.approx(b["path_length_m"], abs=1e-6)
 
 
 def test_missing_model_names_the_fix(tmp_path: Path) -> None:

@@ -122,7 +122,9 @@ def test_clopper_pearson_brackets_the_rate_symmetrically(kn: tuple[int, int]) ->
 
 
 def test_field_metrics_of_the_hand_episode() -> None:
-    infos = [{**i, "distance_to_goal": d} for i, d in zip(_infos(), (8.0, 6.0, 4.0, 2.0), strict=True)]
+    infos = [
+        {**i, "distance_to_goal": d} for i, d in zip(_infos(), (8.0, 6.0, 4.0, 2.0), strict=True)
+    ]
     m = episode_metrics(infos, ACTIONS, 0.1, poses=POSES, initial_info={"distance_to_goal": 10.0})
     assert m.offroad_steps == 2
     # clearances 2.0, 1.5, 0.5, 1.0 at 0.1 s steps: closing 5 m/s then 10 m/s, then opening

@@ -1,0 +1,78 @@
+"""Records: reading back (a torn last line too), refusing to overwrite, manifest mismatch."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import raltper_eval.rollout as rollout
+from raltper_eval import evaluate, read_episodes
+from raltper_eval.records import RESULT_KEYS
+
+LANE = "RaltperLane-v0"
+SHORT: dict[str, Any] = {"backend": "serial", "plots": False, "env_config": {"max_steps": 5}}
+
+
+def test_rows_read_back_typed_and_a_torn_line_is_dropped(tmp_path: Path) -> None:
+    res = evaluate(LANE, ["random"], episodes=2, out=tmp_path, **SHORT)
+    back = read_episodes(tmp_path / "episodes.csv")
+    for mine, theirs in zip(res.rows, back, strict=True):
+        for key, value in theirs.items():
+            assert type(value) is type(mine[key]) or isinstance(mine[key], float), key
+        assert theirs["steps"] == mine["steps"] and theirs["world"] == mine["world"]
+    with (tmp_path / "episodes.csv").open("a") as f:
+        f.write("RaltperLane-v0,random,random,9,abc")  # a crash mid-row
+    assert len(read_episodes(tmp_path / "episodes.csv")) == 2
+
+
+def test_a_non_empty_out_is_refused_and_nothing_is_deleted(tmp_path: Path) -> None:
+    evaluate(LANE, ["random"], episodes=2, out=tmp_path, **SHORT)
+    before = (tmp_path / "episodes.csv").read_text()
+    with pytest.raises(ValueError, match="not empty; add --resume"):
+        evaluate(LANE, ["random"], episodes=2, out=tmp_path, **SHORT)
+    assert (tmp_path / "episodes.csv").read_text() == before
+    (tmp_path / "notes.txt").write_text("mine")
+    evaluate(LANE, ["astar"], episodes=1, out=tmp_path, overwrite=True, **SHORT)
+    assert [r["policy"] for r in read_episodes(tmp_path / "episodes.csv")] == ["astar"]
+    assert (tmp_path / "notes.txt").read_text() == "mine"  # not one of the harness's files
+
+
+@pytest.mark.parametrize(
+    ("change", "key"),
+    [
+        ({"env_config": {"max_steps": 6}}, "env_config"),
+        ({"policies": ["random", "astar"]}, "policies"),
+        ({"episodes": 3}, "seeds"),
+        ({"realtime": "fixed:40"}, "realtime"),
+        ({"policy_config": {"horizon": 10}, "policies": ["raltper"]}, "policies"),
+    ],
+)
+def test_resume_refuses_a_run_with_other_settings(
+    change: dict[str, Any], key: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    kw: dict[str, Any] = {"policies": ["random"], "episodes": 2, **SHORT}
+    if "raltper" in change.get("policies", []):
+        kw["policies"] = ["raltper"]
+    evaluate(LANE, out=tmp_path, **kw)
+    before = (tmp_path / "episodes.csv").read_text()
+    monkeypatch.setattr(rollout, "run_episode", lambda *a, **k: pytest.fail("an episode ran"))
+    with pytest.raises(ValueError, match=f"differs in '{key}'") as err:
+        evaluate(LANE, out=tmp_path, resume=True, **{**kw, **change})
+    assert len(str(err.value).splitlines()) == 1
+    assert (tmp_path / "episodes.csv").read_text() == before
+
+
+def test_resume_of_a_finished_run_runs_nothing_and_keeps_the_rows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    first = evaluate(LANE, ["random"], episodes=2, out=tmp_path, **SHORT)
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert set(RESULT_KEYS) <= set(manifest) and "command" in manifest
+    monkeypatch.setattr(rollout, "run_episode", lambda *a, **k: pytest.fail("an episode ran"))
+    again = evaluate(LANE, ["random"], episodes=2, out=tmp_path, resume=True, **SHORT)
+    assert again.resumed == 2
+    assert [r["wall_s"] for r in again.rows] == pytest.approx([r["wall_s"] for r in first.rows])
+    assert again.summary["notes"]  # says the per-step times were not pooled

@@ -1,0 +1,26 @@
+"""The terminal tables fit a 100-column terminal, each printed once."""
+
+from __future__ import annotations
+
+from rich.console import Console
+
+from raltper_eval import evaluate, print_summary
+
+
+def test_tables_fit_100_columns_without_wrapping_a_row() -> None:
+    res = evaluate(
+        "RaltperLane-v0", ["raltper", "raltper-halfspace", "random"], episodes=1,
+        backend="serial", alpha_values=[0.05, 0.2], env_config={"max_steps": 3}, plots=False,
+    )  # fmt: skip
+    console = Console(width=100, record=True, color_system=None)
+    print_summary(res.summary, out=console, title="RaltperLane-v0: 1 episode")
+    text = console.export_text()
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= 100
+    labels = list(res.summary["policies"])
+    assert "raltper-halfspace@alpha=0.05" in labels
+    for title in ("outcomes", "motion and safety", "compute (ms)"):
+        assert sum(title in line for line in lines) == 1  # each table once
+    for label in labels:  # one line per policy and table: no cell was wrapped
+        assert sum(line.lstrip().startswith(label + " ") for line in lines) == 3, label
+    assert "0.00 [0.00–0.97]" in text  # a rate with its interval on one line
