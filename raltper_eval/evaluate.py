@@ -156,7 +156,8 @@ def _probe(name: str, env: gym.Env, config: Mapping[str, Any] | None, seed: int)
     except (ValueError, FileNotFoundError, ImportError) as err:
         if name in MPC_POLICIES and "setting" in str(err):
             raise  # an unknown RaltperConfig key: the message names the valid ones
-        raise type(err)(f"policy {name!r} cannot run on {_env_name(env)}: {one_line(err)}") from err
+        kind = next(k for k in (FileNotFoundError, ImportError, ValueError) if isinstance(err, k))
+        raise kind(f"policy {name!r} cannot run on {_env_name(env)}: {one_line(err)}") from err
     except Exception as err:  # a corrupt model file, a model of another algorithm, ...
         raise ValueError(
             f"policy {name!r} cannot run on {_env_name(env)}: {one_line(err)}"

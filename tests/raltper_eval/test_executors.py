@@ -79,3 +79,78 @@ def test_ray_attached_to_a_running_cluster_gives_the_process_rows(
         assert not ray.is_initialized()  # evaluate detached again
     assert len(attached.rows) == 4
     assert row_differences(pooled.rows, attached.rows) == {}
+
+
+class _FakeRay:
+    """Just enough of Ray to see what the executor asks of it: the address it attaches to
+    and how many tasks it keeps in flight."""
+
+    def __init__(self) -> None:
+        self.init_kwargs: dict[str, Any] = {}
+        self.pending: set[int] = set()
+        self.most_in_flight = 0
+        self.values: dict[int, Any] = {}
+        self.up = False
+
+    def is_initialized(self) -> bool:
+        return self.up
+
+    def init(self, **kwargs: Any) -> None:
+        self.init_kwargs, self.up = kwargs, True
+
+    def shutdown(self) -> None:
+        self.up = False
+
+    def cluster_resources(self) -> dict[str, float]:
+        return {"CPU": 3.0}
+
+    def remote(self, num_cpus: int) -> Any:
+        def wrap(fn: Any) -> Any:
+            fake = self
+
+            class Remote:
+                def remote(self, task: Any) -> int:
+                    ref = len(fake.values)
+                    fake.values[ref] = fn(task)
+                    fake.pending.add(ref)
+                    fake.most_in_flight = max(fake.most_in_flight, len(fake.pending))
+                    return ref
+
+            return Remote()
+
+        return wrap
+
+    def wait(self, refs: list[int], num_returns: int) -> tuple[list[int], list[int]]:
+        return refs[:1], refs[1:]
+
+    def get(self, ref: int) -> Any:
+        self.pending.discard(ref)
+        return self.values[ref]
+
+    def cancel(self, ref: int, force: bool) -> None:
+        self.pending.discard(ref)
+
+
+def test_ray_attaches_to_ray_address_and_keeps_twice_the_cluster_cpus_in_flight(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import sys
+
+    fake = _FakeRay()
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    monkeypatch.setenv("RAY_ADDRESS", "head.example:6379")
+    tasks = [EpisodeTask(LANE, "x", s) for s in range(20)]
+    rows = list(run_tasks(tasks, "ray", 1, fn=_seen))
+    assert fake.init_kwargs["address"] == "head.example:6379" and "num_cpus" not in fake.init_kwargs
+    assert sorted(r["seed"] for r in rows) == list(range(20))
+    assert fake.most_in_flight == max_in_flight(3) == 6  # 2 × the cluster's 3 CPUs
+    assert not fake.up  # the executor attached, so it detached again
+    fake2 = _FakeRay()
+    monkeypatch.setitem(sys.modules, "ray", fake2)
+    list(run_tasks(tasks[:2], "ray", 1, address="other:1", fn=_seen))
+    assert fake2.init_kwargs["address"] == "other:1"  # --address wins over RAY_ADDRESS
+    monkeypatch.delenv("RAY_ADDRESS")
+    fake3 = _FakeRay()
+    monkeypatch.setitem(sys.modules, "ray", fake3)
+    list(run_tasks(tasks[:2], "ray", 2, fn=_seen))
+    assert "address" not in fake3.init_kwargs and fake3.init_kwargs["num_cpus"] == 2  # local
