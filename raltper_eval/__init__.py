@@ -8,6 +8,8 @@ their metrics, summaries with confidence intervals, records, tables, plots and t
     result.summary["policies"]["raltper"]["collision_rate_ci95"]
 
 One concept per module: :mod:`~raltper_eval.rollout` (one episode, one row),
+:mod:`~raltper_eval.realtime` (compute-aware timing), :mod:`~raltper_eval.worlds` (which
+seeds share a world),
 :mod:`~raltper_eval.executors` (serial, process, Ray), :mod:`~raltper_eval.summary`,
 :mod:`~raltper_eval.records` (files, manifest, resume), :mod:`~raltper_eval.tables`,
 :mod:`~raltper_eval.plots`, :mod:`~raltper_eval.evaluate` (orchestration),
@@ -20,11 +22,11 @@ from __future__ import annotations
 
 from raltper_eval.evaluate import EvaluationResult, check_policy_name, evaluate
 from raltper_eval.executors import BACKENDS, run_tasks
+from raltper_eval.realtime import ComputeModel
 from raltper_eval.records import read_episodes, read_manifest
 from raltper_eval.rollout import (
     CSV_COLUMNS,
     TIMING_COLUMNS,
-    ComputeModel,
     EpisodeTask,
     build_policy,
     run_episode,

@@ -29,10 +29,10 @@ import numpy as np
 
 from raltper_eval import records
 from raltper_eval.executors import BACKENDS, check_workers, connect_ray, require_ray, run_tasks
+from raltper_eval.realtime import ComputeModel
 from raltper_eval.rollout import (
     MPC_POLICIES,
     RISK_POLICIES,
-    ComputeModel,
     EpisodeTask,
     build_policy,
     make_env,
@@ -272,9 +272,9 @@ def evaluate(
         env_config: the env's ``config=`` for every episode.
         policy_config: :class:`~planners.RaltperConfig` fields (plain values) for the MPC
             policies; the others ignore it. ``policy_kwargs`` is its former name.
-        realtime: compute-aware mode: a :class:`~raltper_eval.rollout.ComputeModel`, its text
+        realtime: compute-aware mode: a :class:`~raltper_eval.realtime.ComputeModel`, its text
             (``"measured"``, ``"fixed:40"``, ``"per-iteration:0.5"``) or ``True``
-            (``measured``); timing semantics in :mod:`raltper_eval.rollout`.
+            (``measured``); timing semantics in :mod:`raltper_eval.realtime`.
         address: the Ray cluster to attach to (``auto``, ``HOST:PORT``, ``ray://…``; default
             ``RAY_ADDRESS``, else a local Ray is started).
         resume: continue the run in ``out``: keep its rows, run the missing (policy, seed)
@@ -414,7 +414,7 @@ def evaluate(
         files.append(records.write_json(out_dir / records.SUMMARY, summary))
         files.append(out_dir / records.MANIFEST)
         if sweep is not None:
-            files += _write_sweep(out_dir, sweep)
+            files += records.write_sweep(out_dir, sweep)
         if plots:
             from raltper_eval.plots import save_plots
 
@@ -431,47 +431,3 @@ def evaluate(
         backend,
         len(kept),
     )
-
-
-_SWEEP_COLUMNS = (
-    "policy",
-    "risk_bound",
-    "alpha",
-    "kappa",
-    "n",
-    "collision_rate",
-    "collision_ci95_lo",
-    "collision_ci95_hi",
-    "success_rate",
-    "mean_time_s",
-    "std_time_s",
-    "min_clearance_m",
-    "mean_min_clearance_m",
-    "mean_path_length_m",
-    "errors",
-)
-
-
-def _write_sweep(out: Path, sweep: Mapping[str, Any]) -> list[Path]:
-    import csv
-    import io
-
-    records.write_json(out / "sweep.json", sweep)
-    buf = io.StringIO()
-    w = csv.DictWriter(
-        buf, fieldnames=list(_SWEEP_COLUMNS), extrasaction="ignore", lineterminator="\n"
-    )
-    w.writeheader()
-    for name, points in sweep["policies"].items():
-        for p in points:
-            lo, hi = p["collision_rate_ci95"]
-            w.writerow(
-                {
-                    "policy": name,
-                    **{k: repr(float(v)) if isinstance(v, float) else v for k, v in p.items()},
-                    "collision_ci95_lo": repr(lo),
-                    "collision_ci95_hi": repr(hi),
-                }
-            )
-    (out / "sweep.csv").write_text(buf.getvalue())
-    return [out / "sweep.json", out / "sweep.csv"]

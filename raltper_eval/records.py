@@ -45,6 +45,7 @@ __all__ = [
     "versions",
     "write_episodes",
     "write_json",
+    "write_sweep",
 ]
 
 EPISODES, SUMMARY, MANIFEST = "episodes.csv", "summary.json", "manifest.json"
@@ -172,6 +173,51 @@ def read_episodes(path: str | Path) -> list[dict[str, Any]]:
             except ValueError:
                 continue  # a torn row: a number cut short
     return out
+
+
+# ------------------------------------------------------------------------------ α sweep
+_SWEEP_COLUMNS = (
+    "policy",
+    "risk_bound",
+    "alpha",
+    "kappa",
+    "n",
+    "collision_rate",
+    "collision_ci95_lo",
+    "collision_ci95_hi",
+    "success_rate",
+    "mean_time_s",
+    "std_time_s",
+    "min_clearance_m",
+    "mean_min_clearance_m",
+    "mean_path_length_m",
+    "errors",
+)
+
+
+def write_sweep(out: Path, sweep: Mapping[str, Any]) -> list[Path]:
+    """Write ``sweep.json`` and ``sweep.csv`` (one row per policy and α)."""
+    import io
+
+    write_json(out / "sweep.json", sweep)
+    buf = io.StringIO()
+    w = csv.DictWriter(
+        buf, fieldnames=list(_SWEEP_COLUMNS), extrasaction="ignore", lineterminator="\n"
+    )
+    w.writeheader()
+    for name, points in sweep["policies"].items():
+        for p in points:
+            lo, hi = p["collision_rate_ci95"]
+            w.writerow(
+                {
+                    "policy": name,
+                    **{k: repr(float(v)) if isinstance(v, float) else v for k, v in p.items()},
+                    "collision_ci95_lo": repr(lo),
+                    "collision_ci95_hi": repr(hi),
+                }
+            )
+    _atomic_write(out / "sweep.csv", buf.getvalue())
+    return [out / "sweep.json", out / "sweep.csv"]
 
 
 # ------------------------------------------------------------------------------ manifest

@@ -11,31 +11,18 @@ iterations, not seconds), so serial, process and Ray runs, repeated runs and run
 loaded machine give the same rows. Exception: ``realtime`` with the ``measured`` compute
 model, which makes the actions depend on how fast the machine is.
 
-Compute-aware mode (``realtime``, :class:`ComputeModel`), in simulation steps of ``dt``:
-
-* the policy is asked at step ``t`` with the observation of step ``t`` and charged ``c``
-  milliseconds (``measured``: the wall time of ``predict``; ``fixed:MS``: ``MS``;
-  ``per-iteration:MS``: ``MS`` × ``last_info["iterations"]``, 0 for a policy that reports no
-  iterations);
-* its action takes effect after ``d = ceil(c / dt)`` steps: it is applied on steps
-  ``t + d, t + d + 1, …`` until the next action lands (``d = 0``, i.e. ``c = 0``, applies it
-  at once, as without ``realtime``; any ``0 < c <= dt`` gives one step of latency);
-* meanwhile the previously applied action is held (before the first action lands: the zero
-  action, clipped into the action space), and the policy is not asked again until its
-  result has landed: it is next asked at step ``t + d`` with that step's observation;
-* a call with ``c > dt`` (``d >= 2``) is a deadline miss (column ``deadline_misses``).
+Compute-aware mode (``realtime``): :mod:`raltper_eval.realtime` states the timing semantics.
 """
 
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import math
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields, is_dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import gymnasium as gym
@@ -43,6 +30,8 @@ import numpy as np
 
 import raltper_gym  # noqa: F401  (registers the env ids)
 from planners import RaltperConfig, make_policy
+from raltper_eval.realtime import ComputeModel, latency_steps
+from raltper_eval.worlds import WorldHash
 from raltper_gym.metrics import episode_metrics
 
 __all__ = [
@@ -50,8 +39,6 @@ __all__ = [
     "MPC_POLICIES",
     "RISK_POLICIES",
     "TIMING_COLUMNS",
-    "WORLD_STEPS",
-    "ComputeModel",
     "EpisodeTask",
     "build_policy",
     "make_env",
@@ -65,9 +52,6 @@ __all__ = [
 MPC_POLICIES = ("raltper", "raltper-halfspace", "disk", "nominal")
 #: MPC policies whose constraints depend on α (the ones an α sweep varies)
 RISK_POLICIES = ("raltper", "raltper-halfspace", "disk")
-#: steps of the obstacle stream (after the reset) that identify an episode's world
-WORLD_STEPS = 20
-
 #: columns of ``episodes.csv``, in order
 CSV_COLUMNS = (
     "env",
@@ -143,71 +127,6 @@ INT_COLUMNS += ("fallbacks", "stalls", "replans", "cap_hits", "iterations_total"
 INT_COLUMNS += ("policy_calls", "busy_steps", "deadline_misses")
 
 
-# ------------------------------------------------------------------------------ compute model
-@dataclass(frozen=True)
-class ComputeModel:
-    """How long a ``predict`` call takes in compute-aware (``realtime``) mode.
-
-    ``kind``: ``"measured"`` (the wall time of ``predict``), ``"fixed"`` (``ms`` per call) or
-    ``"per-iteration"`` (``ms`` per solver iteration, ``last_info["iterations"]``).
-    """
-
-    kind: str = "measured"
-    ms: float = 0.0  #: milliseconds per call (fixed) or per iteration (per-iteration)
-
-    KINDS = ("measured", "fixed", "per-iteration")
-
-    def __post_init__(self) -> None:
-        if self.kind not in self.KINDS:
-            raise ValueError(
-                f"--compute-model must be measured, fixed:MS or per-iteration:MS, got {self.kind!r}"
-            )
-        if not (math.isfinite(self.ms) and self.ms >= 0):
-            raise ValueError(f"--compute-model milliseconds must be >= 0, got {self.ms!r}")
-
-    @classmethod
-    def parse(cls, text: str | ComputeModel) -> ComputeModel:
-        """``"measured"``, ``"fixed:5"`` or ``"per-iteration:0.4"`` (milliseconds)."""
-        if isinstance(text, ComputeModel):
-            return text
-        kind, sep, ms = str(text).strip().partition(":")
-        if kind == "measured" and not sep:
-            return cls("measured")
-        if kind in ("fixed", "per-iteration") and sep:
-            try:
-                return cls(kind, float(ms))
-            except ValueError as err:
-                if "compute-model" in str(err):
-                    raise
-        raise ValueError(
-            f"--compute-model takes measured, fixed:MS or per-iteration:MS (milliseconds, "
-            f"e.g. fixed:40), got {text!r}"
-        )
-
-    def __str__(self) -> str:
-        return self.kind if self.kind == "measured" else f"{self.kind}:{self.ms:g}"
-
-    @property
-    def deterministic(self) -> bool:
-        """Whether the charge depends on the task alone (not on the machine)."""
-        return self.kind != "measured"
-
-    def charge_ms(self, wall_ms: float, info: Mapping[str, Any]) -> float:
-        """The compute time (ms) charged for one call that took ``wall_ms``."""
-        if self.kind == "measured":
-            return float(wall_ms)
-        if self.kind == "fixed":
-            return self.ms
-        iterations = info.get("iterations")
-        return self.ms * max(0, int(iterations)) if iterations is not None else 0.0
-
-
-def latency_steps(compute_ms: float, dt_s: float) -> int:
-    """``ceil(compute_ms / dt)``: steps until an action computed in ``compute_ms`` lands."""
-    ratio = float(compute_ms) / (1000.0 * float(dt_s))
-    return max(0, math.ceil(ratio - 1e-9))
-
-
 # ------------------------------------------------------------------------------ building
 def make_env(env_id: str, env_config: Mapping[str, Any] | None, **kwargs: Any) -> gym.Env:
     """``gym.make(env_id, config=env_config)``; ``max_steps`` also sets the TimeLimit."""
@@ -258,59 +177,6 @@ def one_line(err: BaseException) -> str:
     """``Type: message`` on one line."""
     text = " ".join(str(err).split())
     return f"{type(err).__name__}: {text}" if text else type(err).__name__
-
-
-# ------------------------------------------------------------------------------ worlds
-def _canonical(x: Any, out: list[bytes]) -> None:
-    """Append a byte representation of ``x`` that equal values share (floats to 1e-9)."""
-    if is_dataclass(x) and not isinstance(x, type):
-        out.append(type(x).__name__.encode())
-        for f in fields(x):
-            out.append(f.name.encode())
-            _canonical(getattr(x, f.name), out)
-    elif isinstance(x, np.ndarray) or isinstance(x, float | np.floating):
-        a = np.asarray(x)
-        if a.dtype.kind in "fc" or a.dtype.kind in "iub":
-            a = np.round(a.astype(float), 9) + 0.0  # + 0.0: -0.0 -> 0.0
-        out.append(repr(a.shape).encode() + a.tobytes())
-    elif isinstance(x, Mapping):
-        for k in sorted(x, key=str):
-            out.append(str(k).encode())
-            _canonical(x[k], out)
-    elif isinstance(x, list | tuple):
-        out.append(b"[%d" % len(x))
-        for v in x:
-            _canonical(v, out)
-    else:
-        out.append(repr(x).encode())
-
-
-class _WorldHash:
-    """The id of an episode's world: its scenario and the first :data:`WORLD_STEPS` steps of
-    its obstacle stream (true centres ``info["true_obstacles"]`` and the measured, masked
-    ``obs["obstacles"]``). Two seeds share an id when they draw the same world (a static map
-    without noise, e.g. the paper's open area, is one world whatever the seed)."""
-
-    def __init__(self, scenario: Any) -> None:
-        parts: list[bytes] = []
-        _canonical(scenario, parts)
-        self._h = hashlib.sha256(b"".join(parts))
-        self._steps = 0
-
-    def add(self, obs: Mapping[str, Any], info: Mapping[str, Any]) -> None:
-        if self._steps > WORLD_STEPS:
-            return
-        self._steps += 1
-        parts: list[bytes] = []
-        _canonical(np.asarray(info.get("true_obstacles", np.zeros((0, 2))), float), parts)
-        if isinstance(obs, Mapping) and "obstacles" in obs:
-            meas = np.asarray(obs["obstacles"], dtype=float)
-            mask = np.asarray(obs.get("obstacles_mask", np.ones(len(meas))), bool)
-            _canonical(meas[mask], parts)
-        self._h.update(b"".join(parts))
-
-    def hexdigest(self) -> str:
-        return self._h.hexdigest()[:16]
 
 
 # ------------------------------------------------------------------------------ one episode
@@ -414,7 +280,7 @@ def run_episode(
     kappa = math.nan
     policy: Any = None
     env: gym.Env | None = None
-    world: _WorldHash | None = None
+    world: WorldHash | None = None
     try:
         env = make_env(env_id, env_config)
         base = env.unwrapped
@@ -428,7 +294,7 @@ def run_episode(
         low = np.asarray(getattr(space, "low", -np.inf), dtype=float)
         high = np.asarray(getattr(space, "high", np.inf), dtype=float)
         obs, info_reset = env.reset(seed=int(seed))
-        world = _WorldHash(getattr(base, "scenario", None))
+        world = WorldHash(getattr(base, "scenario", None))
         world.add(obs, info_reset)
         policy.reset()
         poses.append(np.asarray(obs["ego"], dtype=float).copy())
