@@ -42,6 +42,10 @@ from raltper_eval.summary import ordered, summarize, sweep_summary
 
 __all__ = ["EvaluationResult", "check_policy_name", "evaluate", "label", "parse_alphas"]
 
+#: the first seeds whose rows keep their trajectories for the plots (with the plot seed); the
+#: others keep their per-step timings only, so a large sweep's rows stay small in memory
+PLOTTED_SEEDS = 20
+
 #: ``callback(done, total, row)`` after each finished episode (e.g. a progress bar)
 Callback = Callable[[int, int, Mapping[str, Any]], None]
 
@@ -328,8 +332,9 @@ def evaluate(
     finally:
         with contextlib.suppress(Exception):
             probe.close()
+    plotted = {*seeds[:PLOTTED_SEEDS], plot_seed}
     tasks = [
-        EpisodeTask(env_id, name, s, env_config, config, lab, True, model)
+        EpisodeTask(env_id, name, s, env_config, config, lab, s in plotted, model)
         for s in seeds  # seed-major: long MPC episodes spread over the workers early
         for lab, name, config in runs
     ]

@@ -3,8 +3,9 @@
 ``trajectories.png`` (every policy on the map of one seed), ``clearance.png`` (clearance over
 time), ``time_to_goal.png`` (box plots), ``solve_ms.png`` (solve-time histogram of the MPC
 policies) and, for an α sweep, ``sweep_collision.png``, ``sweep_time.png`` and
-``sweep_tradeoff.png``. They draw rows that carry a ``trajectory`` (rows read back from a
-file have none: a resumed run plots the episodes it ran).
+``sweep_tradeoff.png``. They draw rows that carry a ``trajectory``: :func:`evaluate` keeps
+those of the first ``PLOTTED_SEEDS`` seeds and the plot seed; rows read back from a file have
+none, so a resumed run plots the episodes it ran.
 """
 
 from __future__ import annotations

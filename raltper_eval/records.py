@@ -122,7 +122,7 @@ class CsvRows:
             self._file.flush()
 
     def write(self, row: Mapping[str, Any]) -> None:
-        self._writer.writerow({k: _csv_value(v) for k, v in row.items() if k != "trajectory"})
+        self._writer.writerow({k: _csv_value(row[k]) for k in CSV_COLUMNS if k in row})
         self._file.flush()
 
     def close(self) -> None:
@@ -137,7 +137,7 @@ def write_episodes(path: Path, rows: Iterable[Mapping[str, Any]]) -> Path:
     w = _writer(buf)
     w.writeheader()
     for row in rows:
-        w.writerow({k: _csv_value(v) for k, v in row.items() if k != "trajectory"})
+        w.writerow({k: _csv_value(row[k]) for k in CSV_COLUMNS if k in row})
     _atomic_write(path, buf.getvalue())
     return path
 

@@ -238,17 +238,19 @@ def run_episode(
         policy_config: :class:`~planners.RaltperConfig` fields for the MPC policies, e.g.
             ``{"alpha": 0.05, "nmpc": {"max_iter": 200}}``; ignored by the others.
         label: the row's ``policy`` column (default ``policy_name``), e.g. ``raltper@alpha=0.05``.
-        keep_trajectory: add ``row["trajectory"]`` (not a CSV column) with ``poses``
-            ``(T+1, 3)``, ``time`` ``(T,)`` s, ``clearance`` ``(T,)`` m, ``solve_ms`` (one per
-            solve, empty for non-MPC policies), ``compute_ms`` (one per ``predict`` call) and
+        keep_trajectory: add ``row["trajectory"]`` (not a CSV column; for the plots) with
+            ``poses`` ``(T+1, 3)``, ``time`` ``(T,)`` s, ``clearance`` ``(T,)`` m, ``solve_ms``
+            (one per solve, empty for non-MPC policies), ``compute_ms`` (one per ``predict``) and
             ``obstacles`` (true centres, ``(T, n, 2)``).
         realtime: a :class:`ComputeModel` (or its text, ``"fixed:40"``) for the compute-aware
             mode described in the module docstring; ``None``: every action at once.
         policy_kwargs: the former name of ``policy_config`` (merged under it).
 
-    Whatever the policy raises during the episode (an ``Exception``) is recorded in the
-    row (``status = "error"``, ``error`` = the message) with the metrics of the steps done;
-    it does not propagate, so a sweep goes on. ``KeyboardInterrupt`` does propagate.
+    ``row["timings"]`` (not a CSV column) holds the per-call ``solve_ms`` and ``compute_ms``
+    (float32) that the summary pools. Whatever the policy raises during the episode (an
+    ``Exception``) is recorded in the row (``status = "error"``, ``error`` = the message)
+    with the metrics of the steps done; it does not propagate, so a sweep goes on.
+    ``KeyboardInterrupt`` does propagate.
     """
     t0 = time.perf_counter()
     if policy_kwargs is not None:
@@ -380,6 +382,10 @@ def run_episode(
             "wall_s": time.perf_counter() - t0,
         }
     )
+    row["timings"] = {  # float32: 4 bytes a step, kept for every episode of a large sweep
+        "solve_ms": np.asarray(solve_ms, dtype=np.float32),
+        "compute_ms": np.asarray(compute_ms, dtype=np.float32),
+    }
     if keep_trajectory:
         obstacles = [np.asarray(i.get("true_obstacles", np.zeros((0, 2))), float) for i in infos]
         row["trajectory"] = {

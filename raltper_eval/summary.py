@@ -90,10 +90,10 @@ def percentile(values: Sequence[float] | np.ndarray, q: float) -> float:
 
 
 def _pooled(rows: Sequence[Mapping[str, Any]], key: str, column: str) -> dict[str, float]:
-    """p50/p95/p99/max of the per-step times ``trajectory[key]`` pooled over the rows; for
-    rows read back from a file (no trajectories), from their per-episode columns instead:
+    """p50/p95/p99/max of the per-step times ``timings[key]`` pooled over the rows; for
+    rows read back from a file (no ``timings``), from their per-episode columns instead:
     the median of the medians and the largest of the p95 / p99 / max."""
-    arrays = [np.asarray(r["trajectory"][key]) for r in rows if "trajectory" in r]
+    arrays = [np.asarray(r["timings"][key]) for r in rows if "timings" in r]
     if len(arrays) == len(rows) and rows:
         pooled = np.concatenate(arrays) if arrays else np.zeros(0)
         return {q: percentile(pooled, p) for q, p in (("p50", 50), ("p95", 95), ("p99", 99))} | {

@@ -65,7 +65,7 @@ def test_intervals_count_distinct_worlds_when_seeds_repeat_a_world() -> None:
 def test_pooled_compute_percentiles() -> None:
     rows = _rows()
     for i, r in enumerate(rows):
-        r["trajectory"] = {"compute_ms": np.arange(10.0) + 10 * i, "solve_ms": np.zeros(0)}
+        r["timings"] = {"compute_ms": np.arange(10.0) + 10 * i, "solve_ms": np.zeros(0)}
     s = summarize(rows)["a"]
     pooled = np.arange(30.0)
     assert s["compute_ms_p50"] == pytest.approx(np.percentile(pooled, 50))
