@@ -349,18 +349,22 @@ def evaluate(
 
     manifest = _manifest(env_id, env_config, runs, seeds, alphas, model, command)
     out_dir = Path(out) if out is not None else None
+    ray_started = False
+    ray: Any = None
+    if backend == "ray":  # attach (or start) before the folder is touched: a bad address fails
+        ray, ray_started = connect_ray(address, n_workers)
     kept: list[dict[str, Any]] = []
-    if out_dir is not None:
-        kept = records.prepare_out(out_dir, manifest, resume=resume, overwrite=overwrite)
+    try:
+        if out_dir is not None:
+            kept = records.prepare_out(out_dir, manifest, resume=resume, overwrite=overwrite)
+    except BaseException:
+        if ray_started:
+            ray.shutdown()
+        raise
     order = {(lab, s): (i, s) for i, (lab, _, _) in enumerate(runs) for s in seeds}
     kept = [r for r in kept if (r["policy"], int(r["seed"])) in order]
     finished = {(r["policy"], int(r["seed"])) for r in kept}
     todo = [t for t in tasks if t.key not in finished]
-
-    ray_started = False
-    ray: Any = None
-    if backend == "ray" and todo:
-        ray, ray_started = connect_ray(address, n_workers)
     header: dict[str, Any] = {"env": env_id, "seed": int(seed), "episodes": int(episodes)}
     rows: list[dict[str, Any]] = list(kept)
     bar = None
