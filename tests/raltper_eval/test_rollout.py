@@ -34,6 +34,7 @@ def test_run_episode_records_an_unbuildable_policy() -> None:
 
 
 # ------------------------------------------------------------------------------ determinism
+@pytest.mark.slow  # about 30 s on 2 cores
 def test_rows_are_identical_on_a_loaded_machine() -> None:
     """Three raltper lane episodes, twice: once on an idle machine, once while two busy loops
     load both cores. Every non-timing column must agree (iterations included)."""
