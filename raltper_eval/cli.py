@@ -9,6 +9,7 @@ module prints.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -314,19 +315,14 @@ def _demo(args: argparse.Namespace) -> int:
     from raltper_eval.tables import console, print_summary
 
     t0 = time.perf_counter()
-    bars: list[Progress] = []
-
-    def progress(env_id: str, total: int) -> Progress:
-        bars.append(Progress(env_id, total))
-        return bars[-1].__enter__()
-
     notes: list[str] = []
-    try:
+    with contextlib.ExitStack() as bars:
+
+        def progress(env_id: str, total: int) -> Progress:
+            return bars.enter_context(Progress(env_id, total))
+
         results, files = run_demo(args.out, args.episodes, args.workers, progress=progress,
                                   notes=notes)  # fmt: skip
-    finally:
-        for bar in bars:
-            bar.__exit__(None, None, None)
     out = console()
     out.rule("demo summary")
     for note in notes:
