@@ -2,7 +2,7 @@
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-PKGS   := raltper_gym planners
+PKGS   := raltper_gym planners raltper_eval
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
@@ -22,6 +22,8 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check $(PKGS) tests benchmarks
 	$(VENV)/bin/ruff format --check $(PKGS) tests benchmarks
 	$(VENV)/bin/mypy
+	# the layers (raltper_eval -> planners -> raltper_gym), env independence, no import cycles
+	$(VENV)/bin/lint-imports --no-cache
 
 test: lint
 	$(PY) -m pytest

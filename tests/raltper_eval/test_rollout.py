@@ -1,0 +1,53 @@
+"""One episode, one row: the solver's columns, and determinism on a loaded machine."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from raltper_eval.rollout import TIMING_COLUMNS, row_differences, run_episode
+
+LANE, OPEN = "RaltperLane-v0", "RaltperOpenArea-v0"
+
+
+def test_raltper_row_reports_the_solver() -> None:
+    row = run_episode(LANE, "raltper", 0, {"max_steps": 40})
+    assert row["status"] == "ok" and row["steps"] == 40 and row["truncated"]
+    assert row["solves"] == 40 and row["alpha"] == pytest.approx(0.1)
+    assert sum(json.loads(row["solver_statuses"]).values()) == 40
+    assert row["kappa"] > 0 and math.isfinite(row["solve_ms_p50"])
+    assert row["iterations_total"] >= 40 and row["iterations_mean"] >= 1
+    assert row["cap_hits"] == 0  # the planner's stats() has no such key yet: 0
+    assert row["trajectory"]["solve_ms"].shape == (40,)
+    assert row["trajectory"]["poses"].shape == (41, 3)
+    assert row["compute_ms_p99"] >= row["compute_ms_p50"] > 0
+
+
+def test_run_episode_records_an_unbuildable_policy() -> None:
+    row = run_episode(LANE, "nope", 0)
+    assert row["status"] == "error" and row["error"].startswith("ValueError: unknown policy")
+    assert row["steps"] == 0 and not row["success"]
+
+
+# ------------------------------------------------------------------------------ determinism
+@pytest.mark.slow  # about 30 s on 2 cores
+def test_rows_are_identical_on_a_loaded_machine() -> None:
+    """Three raltper lane episodes, twice: once on an idle machine, once while two busy loops
+    load both cores. Every non-timing column must agree (iterations included)."""
+    env = {"max_steps": 80}
+    quiet = [run_episode(LANE, "raltper", s, env, keep_trajectory=False) for s in range(3)]
+    loops = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        loaded = [run_episode(LANE, "raltper", s, env, keep_trajectory=False) for s in range(3)]
+    finally:
+        for p in loops:
+            p.kill()
+        for p in loops:
+            p.wait(timeout=10)
+    assert all(r["status"] == "ok" for r in quiet + loaded)
+    assert row_differences(quiet, loaded) == {}
+    assert "iterations_total" not in TIMING_COLUMNS and "wall_s" in TIMING_COLUMNS
