@@ -61,6 +61,7 @@ STATS_KEYS = (
     "stalls",  # progress-watchdog stalls
     "replans",  # Hybrid A* searches
     "dropouts",  # non-finite obstacle measurements treated as not observed
+    "interventions",  # proposals (safety-filter mode) replaced by a solved plan
 )
 
 
@@ -246,14 +247,32 @@ class RaltperPlanner:
             )
 
     # ------------------------------------------------------------------ one control step
-    def act(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, Any]]:
-        """The control for one (unbatched) observation, with diagnostics."""
+    def act(
+        self, obs: dict[str, np.ndarray], proposal: np.ndarray | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """The control for one (unbatched) observation, with diagnostics.
+
+        ``proposal`` (a control, e.g. an RL agent's action) makes the planner a safety
+        filter: the proposal is kept (``last_info["decision"] == "proposal"``) when a
+        risk-feasible continuation starts with it — the exact check passes at the state it
+        leads to, and a continuation from there (braking, or holding it) verifies over the
+        contingency horizon; otherwise the NMPC is solved with the proposal as the reference
+        of ``u₀`` (the ``Δu₀`` cost pulls ``u₀`` towards it) and its plan is executed as
+        usual (``"intervened": True``).
+        """
         x0, goal = self._state_of(obs)
         target = local_target(
             x0, goal, self.config.local_target_distance, self.config.local_target_past_goal
         )
         obstacles = self.obstacles.update(obs, self.N, self.M)
         self.stats["dropouts"] += obstacles.dropouts
+        if proposal is not None:
+            proposal = self.model.clip_control(np.asarray(proposal, dtype=float).reshape(-1))
+            kept = self._keep_proposal(x0, proposal, obstacles)
+            if kept is not None:
+                return kept
+            self._u_prev = proposal  # the proposal is the reference of u0
+            self.stats["interventions"] += 1
         if self.infeasible is not None:
             return self._infeasible_step(x0, obstacles)
         res = self._solve(x0, target, obstacles)
@@ -265,9 +284,55 @@ class RaltperPlanner:
             self._seed_from_path = True
             self.reference.path = None
         info = self._info(res, obstacles, plan, controls, decision, stalled)
+        info["intervened"] = proposal is not None
         self._t += self.dt
         self.last_info = info
         return u, info
+
+    def _keep_proposal(
+        self, x0: np.ndarray, proposal: np.ndarray, obstacles: CycleObstacles
+    ) -> tuple[np.ndarray, dict[str, Any]] | None:
+        """``(proposal, info)`` when a verified continuation starts with ``proposal``."""
+        x1 = self.model.step(x0, proposal, self.dt)
+        hold = np.repeat(proposal[None], self.M, axis=0)
+        nothing = np.zeros((0, self.model.nu))
+        after, _ = self._verified(
+            x1, [("brake", nothing), ("hold", hold)], obstacles, start_is_step=True
+        )
+        if after is None:
+            return None
+        self._stored = after
+        self._u_prev = proposal.copy()
+        self._prev = None  # the next solve starts from the path, not from a plan not followed
+        self._seed_from_path = True
+        plan = np.vstack([x0, after.states])
+        info: dict[str, Any] = {
+            "status": "proposal",
+            "solver_status": "not_solved",
+            "success": True,
+            "slack": 0.0,
+            "fallback": False,
+            "fallback_kind": None,
+            "decision": "proposal",
+            "intervened": False,
+            "iterations": 0,
+            "solve_ms": 0.0,
+            "cap_hit": False,
+            "plan": plan,
+            "controls": np.vstack([proposal[None], after.controls]),
+            "predictions": {"means": obstacles.means, "covs": obstacles.covs},
+            "kappa": obstacles.kappa,
+            "alpha_step": obstacles.step_alpha,
+            "d_min": obstacles.d_min,
+            "obstacle_slots": obstacles.slot_ids,
+            "dropouts": obstacles.dropouts,
+            "stalled": False,
+            "risk_ellipses": obstacles.risk_ellipses(),
+            "contingency": self._contingency_info(obstacles),
+        }
+        self._t += self.dt
+        self.last_info = info
+        return proposal, info
 
     def _solve(self, x0: np.ndarray, target: np.ndarray, obstacles: CycleObstacles) -> PlanResult:
         if self.dynamic_shape == "box":

@@ -78,6 +78,7 @@ class RaltperPolicy(PerEnvPolicy):
         self._overlays = view.render_mode is not None
         self._planners: list[RaltperPlanner | None] = [None] * self.n_envs
         self._last_pose: list[np.ndarray | None] = [None] * self.n_envs
+        self._proposals: np.ndarray | None = None
         self.last_info: list[dict[str, Any]] = [{} for _ in range(self.n_envs)]
 
     @classmethod
@@ -149,10 +150,30 @@ class RaltperPolicy(PerEnvPolicy):
             v_max = float(np.max(np.abs(self.model.control_upper)))
             if np.hypot(*(pose[:2] - last[:2])) > 3 * v_max * self.config.nmpc.dt + 0.5:
                 episode_start = True  # the caller reset the env without telling us
-        u, info = self._planner(index, episode_start).act(obs)
+        proposal = None if self._proposals is None else self._proposals[index]
+        u, info = self._planner(index, episode_start).act(obs, proposal)
         self._last_pose[index] = pose
         self.last_info[index] = info
         return u
+
+    def filter(
+        self,
+        observation: dict[str, np.ndarray],
+        proposals: np.ndarray,
+        episode_start: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """RALTPER as a safety filter: each env's proposed action (e.g. an RL agent's) is kept
+        when a risk-feasible continuation starts with it, else replaced by the NMPC's plan with
+        the proposal as the reference of ``u₀`` (:meth:`RaltperPlanner.act`). Returns the
+        actions (batched like ``observation``); ``last_info[i]["intervened"]`` says which
+        were replaced.
+        """
+        self._proposals = np.asarray(proposals, dtype=float).reshape(self.n_envs, -1)
+        try:
+            actions, _ = self.predict(observation, None, episode_start)
+        finally:
+            self._proposals = None
+        return actions
 
     def _after_predict(self) -> None:
         if self._overlays:
