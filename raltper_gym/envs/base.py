@@ -27,6 +27,9 @@ from raltper_gym.scenarios import Scenario
 
 __all__ = ["RaltperEnv"]
 
+#: float config keys for which inf is meaningful (every other float must be finite)
+_MAY_BE_INF = frozenset({"detection_range"})
+
 
 class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     """Base class: a differential-drive ego among static shapes and walking pedestrians.
@@ -97,6 +100,9 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         }
 
     def _validate(self, cfg: dict[str, Any]) -> None:
+        for key, value in cfg.items():
+            if isinstance(value, float) and not math.isfinite(value) and key not in _MAY_BE_INF:
+                raise ValueError(f"config[{key!r}] must be finite, got {value!r}")
         positive = ("dt", "v_max", "omega_max", "ego_length", "ego_width", "goal_tolerance")
         for key in positive:
             if not float(cfg[key]) > 0:
@@ -140,6 +146,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        self._check_reset_options(options)
         super().reset(seed=seed)
         limit = None if self.spec is None else self.spec.max_episode_steps
         if limit is not None and limit < int(self.config["max_steps"]) and not self._warned:

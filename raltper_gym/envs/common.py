@@ -9,7 +9,8 @@ are in :mod:`raltper_gym.envs.observation`.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -26,16 +27,24 @@ __all__ = ["CommonEnvMixin", "check_action"]
 
 
 def check_action(action: Any, space: spaces.Box) -> np.ndarray:
-    """Validate an action for ``space``: right shape, finite; returns it as float array.
+    """Validate an action for ``space``: real numbers (ints or floats), right shape, finite;
+    returns it as a float64 array.
 
-    Raises ``ValueError`` naming the expected shape, or the offending non-finite values.
+    Raises ``ValueError`` naming the expected shape, a non-real dtype (bool, complex, object,
+    strings) or the offending non-finite values.
     """
     try:
-        a = np.asarray(action, dtype=np.float64)
+        raw = np.asarray(action)
     except (TypeError, ValueError) as err:
         raise ValueError(
             f"action must be numeric with shape {space.shape}, got {action!r}"
         ) from err
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(
+            f"action must be numeric (real ints or floats) with shape {space.shape}, got dtype "
+            f"{raw.dtype} ({action!r}); e.g. env.action_space.sample()"
+        )
+    a = raw.astype(np.float64, copy=False)
     if a.shape != space.shape:
         raise ValueError(
             f"action must have shape {space.shape} (e.g. env.action_space.sample()), "
@@ -56,6 +65,10 @@ class CommonEnvMixin:
     #: never imports the planners)
     planner_preset: ClassVar[str] = "paper"
 
+    #: the keys ``reset(options=...)`` accepts, with what each does; the shipped envs accept
+    #: none (``options=None`` or ``{}``), and any other key raises ``ValueError``
+    reset_options: ClassVar[Mapping[str, str]] = MappingProxyType({})
+
     render_mode: str | None
     config: dict[str, Any]
     _overlay: dict[str, Any]
@@ -65,13 +78,22 @@ class CommonEnvMixin:
         """The default configuration; ``config=`` is merged into it with checked keys."""
         raise NotImplementedError
 
+    @classmethod
+    def optional_config_types(cls) -> dict[str, type]:
+        """For each config key whose default is ``None``, the type a value must otherwise have
+        (``float``: a number, ``dict``: a mapping), checked by the merge."""
+        return {}
+
     def _validate(self, cfg: dict[str, Any]) -> None:
         """Raise ``ValueError`` for impossible values in the merged ``cfg``."""
 
     def _configure(self, config: dict[str, Any] | None, render_mode: str | None) -> None:
-        """Merge ``config`` into :meth:`default_config` (unknown keys raise), validate it, and
-        check ``render_mode``."""
-        self.config = merge_config(self.default_config(), config)
+        """Merge ``config`` into :meth:`default_config` (unknown keys raise ``ValueError``,
+        wrongly typed values ``TypeError``; :func:`raltper_gym.config.merge_config`), validate
+        it, and check ``render_mode``."""
+        self.config = merge_config(
+            self.default_config(), config, optional=self.optional_config_types()
+        )
         self._validate(self.config)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -79,6 +101,26 @@ class CommonEnvMixin:
                 f"got {render_mode!r}"
             )
         self.render_mode = render_mode
+
+    def _check_reset_options(self, options: Any) -> None:
+        """Refuse ``reset(options=...)`` keys outside :attr:`reset_options`, naming those."""
+        if options is None:
+            return
+        if not isinstance(options, Mapping):
+            raise TypeError(
+                f"reset(options=...) must be a dict or None, got {type(options).__name__}"
+            )
+        unknown = [key for key in options if key not in self.reset_options]
+        if unknown:
+            accepted = (
+                "accepts the options: " + ", ".join(sorted(self.reset_options))
+                if self.reset_options
+                else "accepts no options (pass options=None or {})"
+            )
+            raise ValueError(
+                f"unknown reset option(s) {', '.join(map(repr, unknown))}: "
+                f"{type(self).__name__}.reset {accepted}"
+            )
 
     # ---------------------------------------------------------------- range sensor
     @staticmethod

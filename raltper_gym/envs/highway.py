@@ -142,10 +142,12 @@ class HighwayEnv(HighwayEnvBase):
     ``goal_distance`` (m), ``success_on_survival``, ``acceleration_range`` (m/s²),
     ``steering_max`` (rad), ``speed_range`` (m/s), ``alpha``, ``highway_config`` (a dict of
     further highway-env keys, e.g. ``{"other_vehicles_type": ...}``), ``observation`` (the
-    optional sensor keys, ``{"ranges": 0, "max_range": 50.0, "dynamic": False}``). Unknown keys and
-    impossible values raise ``ValueError``. Requires ``pip install 'raltper-gym[highway]'``.
-    The class attribute ``planner_preset = "highway"`` names the preset that
-    ``planners.presets`` applies to this env.
+    optional sensor keys, ``{"ranges": 0, "max_range": 50.0, "dynamic": False}``). Unknown keys
+    and impossible values raise ``ValueError``; a value of the wrong type raises ``TypeError``
+    naming the key and the expected type (:mod:`raltper_gym.config`). ``reset(options=...)``
+    accepts no options: any key raises ``ValueError``. Requires ``pip install
+    'raltper-gym[highway]'``. The class attribute ``planner_preset = "highway"`` names the
+    preset that ``planners.presets`` applies to this env.
 
     ## Version History
 

@@ -232,6 +232,10 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
             "observation": cls._observation_config(max_range=50.0),
         }
 
+    @classmethod
+    def optional_config_types(cls) -> dict[str, type]:
+        return {"highway_config": dict}
+
     def _validate(self, cfg: dict[str, Any]) -> None:
         for key in ("dt", "simulation_frequency", "steering_max"):
             if not float(cfg[key]) > 0:
@@ -334,6 +338,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        self._check_reset_options(options)
         super().reset(seed=seed)
         limit = None if self.spec is None else self.spec.max_episode_steps
         if limit is not None and limit < int(self.config["max_steps"]):

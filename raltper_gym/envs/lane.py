@@ -72,12 +72,16 @@ class LaneEnv(RaltperEnv):
 
     The pedestrian walks along +x at ``pedestrian_speed`` (1 m/s). Each step its centre moves
     ``x += v dt + w_x`` and ``y += β (pedestrian_y − y) + w_y`` with ``w ~ N(0, 0.05²)`` (the
-    paper's process noise) and ``β = pedestrian_lateral_reversion = 0.3``: a pedestrian keeps
-    to their side of the lane, so the lateral wander is stationary with standard deviation
-    ``0.05 / sqrt(1 − (1 − β)²) ≈ 0.07`` m instead of a random walk that would, within the
-    episode, carry them into the ego's path. Measurements add ``N(0, 0.1²)`` per coordinate.
-    All of it is drawn at ``reset`` from ``self.np_random``: for one seed the pedestrian's
-    true motion and the measurement noise are identical whatever the actions.
+    paper's process noise) and ``β = pedestrian_lateral_reversion = 0.3``: a pedestrian keeps to
+    their side of the lane, so the lateral wander is stationary with standard deviation ``0.05 /
+    sqrt(1 − (1 − β)²) ≈ 0.07`` m instead of a random walk that would, within the episode, carry
+    them into the ego's path. Measurements add ``N(0, 0.1²)`` per coordinate. A negative
+    ``pedestrian_speed`` is allowed and makes an *oncoming* pedestrian: they walk along −x,
+    towards the ego, at ``|pedestrian_speed|`` (on the default line the ego must move over to
+    let them pass: standing still at the lane centre it is hit after ≈ 4 s);
+    ``scenario.pedestrians[0].speed`` is then negative too (signed speed along +x). All of it is
+    drawn at ``reset`` from ``self.np_random``: for one seed the pedestrian's true motion and
+    the measurement noise are identical whatever the actions.
 
     ## Info
 
@@ -94,9 +98,13 @@ class LaneEnv(RaltperEnv):
     ``pedestrian_y``, ``pedestrian_radius``, ``pedestrian_lateral_reversion``,
     ``process_noise_std``, ``measurement_noise_std``, ``v_max``, ``omega_max``,
     ``ego_length``, ``ego_width``, ``goal_tolerance``, ``alpha``, ``reward``, ``observation``
-    (``{"ranges": 0, "max_range": 10.0, "dynamic": False}``, the optional sensor keys). Unknown keys
-    and impossible values raise ``ValueError``. The class attribute ``planner_preset``
-    (``"paper"``) names the preset that ``planners.presets`` applies to this env.
+    (``{"ranges": 0, "max_range": 10.0, "dynamic": False}``, the optional sensor keys).
+    Unknown keys and impossible values raise ``ValueError``; a value of the wrong type
+    (``"dt": "fast"``, ``"max_steps": 2.5``, ``"reward": 5``) raises ``TypeError`` naming the
+    key and the expected type (the rules of :mod:`raltper_gym.config`: int keys take integers
+    only, ``3.0`` included among the refused). ``reset(options=...)`` accepts no options: any
+    key raises ``ValueError``. The class attribute ``planner_preset`` (``"paper"``) names the
+    preset that ``planners.presets`` applies to this env.
 
     ## Version History
 

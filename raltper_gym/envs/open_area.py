@@ -84,7 +84,11 @@ class OpenAreaEnv(RaltperEnv):
     with keys ``layout`` (``"paper"`` or ``"random"``), ``n_random_obstacles``, ``dt``,
     ``max_steps``, ``v_max``, ``omega_max``, ``ego_length``, ``ego_width``,
     ``goal_tolerance``, ``alpha``, ``reward``, ``observation`` (the optional sensor keys,
-    ``{"ranges": 0, "max_range": 10.0, "dynamic": False}``). The class attribute ``planner_preset``
+    ``{"ranges": 0, "max_range": 10.0, "dynamic": False}``).
+    Unknown keys and impossible values raise ``ValueError``; a value of the wrong type
+    raises ``TypeError`` naming the key and the expected type (:mod:`raltper_gym.config`).
+    ``reset(options=...)`` accepts no options: any key raises ``ValueError``.
+    The class attribute ``planner_preset``
     (``"paper"``) names the preset that ``planners.presets`` applies to this env.
 
     ## Version History

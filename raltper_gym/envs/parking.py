@@ -103,10 +103,12 @@ class ParkingEnv(HighwayEnvBase):
     ``max_steps``, ``vehicles_count`` (parked cars), ``add_walls``, ``goal_tolerance`` (m),
     ``heading_tolerance`` (rad), ``obstacles_count``, ``acceleration_range`` (m/s²),
     ``steering_max`` (rad), ``speed_range`` (m/s), ``alpha``, ``highway_config``,
-    ``observation`` (``{"ranges": 0, "max_range": 20.0, "dynamic": False}``). Unknown
-    keys and impossible values raise ``ValueError``. Requires
-    ``pip install 'raltper-gym[highway]'``. The class attribute ``planner_preset = "parking"``
-    names the preset that ``planners.presets`` applies to this env.
+    ``observation`` (``{"ranges": 0, "max_range": 20.0, "dynamic": False}``). Unknown keys and
+    impossible values raise ``ValueError``; a value of the wrong type raises ``TypeError``
+    naming the key and the expected type (:mod:`raltper_gym.config`). ``reset(options=...)``
+    accepts no options: any key raises ``ValueError``. Requires ``pip install
+    'raltper-gym[highway]'``. The class attribute ``planner_preset = "parking"`` names the
+    preset that ``planners.presets`` applies to this env.
 
     ## Version History
 
