@@ -15,6 +15,11 @@ ENV_IDS: dict[str, tuple[str, int]] = {
     "RaltperLane-v0": ("raltper_gym.envs.lane:LaneEnv", 300),
     "RaltperHighway-v0": ("raltper_gym.envs.highway:HighwayEnv", 300),
     "RaltperParking-v0": ("raltper_gym.envs.parking:ParkingEnv", 400),
+    # the stress suite
+    "RaltperLaneCrowd-v0": ("raltper_gym.envs.lane_crowd:LaneCrowdEnv", 300),
+    "RaltperCrossing-v0": ("raltper_gym.envs.crossing:CrossingEnv", 300),
+    "RaltperLaneErratic-v0": ("raltper_gym.envs.lane_erratic:LaneErraticEnv", 300),
+    "RaltperOpenAreaDynamic-v0": ("raltper_gym.envs.open_area_dynamic:OpenAreaDynamicEnv", 300),
 }
 
 for _env_id, (_entry, _steps) in ENV_IDS.items():

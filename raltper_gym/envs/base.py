@@ -113,6 +113,14 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise ValueError(f"config['alpha'] must lie in (0, 1), got {cfg['alpha']!r}")
         self._validate_observation(cfg)
 
+    def _validate_detection(self, cfg: dict[str, Any]) -> None:
+        """Check ``detection_range`` (envs with dynamic obstacles have it)."""
+        r = cfg.get("detection_range")
+        if r is not None and not float(r) > 0:
+            raise ValueError(
+                f"config['detection_range'] must be > 0 (m), or None (always observed), got {r!r}"
+            )
+
     @abstractmethod
     def _make_scenario(self, rng: np.random.Generator) -> Scenario:
         """Build the episode's scenario (random layouts draw from ``rng``)."""
@@ -140,6 +148,8 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._u_lo = [float(v) for v in self.model.control_lower]
         self._u_hi = [float(v) for v in self.model.control_upper]
         self._sensor = self._make_sensor(sc)
+        det = self.config.get("detection_range")
+        self._detection_range = None if det is None else float(det)
         self._sensor_dynamic = bool(self.config["observation"]["dynamic"])
 
     # ---------------------------------------------------------------- episode
@@ -262,6 +272,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         k = self.max_obstacles
         obstacles = np.zeros((k, 2), dtype=np.float32)
         mask = np.zeros(k, dtype=np.int8)
+        s = self._state
         if self._world is not None and self._world.n:
             meas = self._world.measured(self._k)
             n = min(k, meas.shape[0])
@@ -270,7 +281,11 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             lo, hi = self._obs_low, self._obs_high
             if obstacles.min() < lo.min() or obstacles.max() > hi.max():
                 obstacles[:n] = np.clip(meas[:n], lo, hi)
-        s = self._state
+            if self._detection_range is not None:
+                true = self._world.true(self._k)[:n]
+                hidden = np.hypot(true[:, 0] - s[0], true[:, 1] - s[1]) > self._detection_range
+                obstacles[:n][hidden] = 0.0
+                mask[:n][hidden] = 0
         out: dict[str, np.ndarray] = {
             EGO: np.array((s[0], s[1], s[2]), dtype=np.float32),
             GOAL: self._goal_obs.copy(),

@@ -65,12 +65,14 @@ class HighwayEnv(HighwayEnvBase):
     default); with ``dynamic=True`` also at the observed cars' rectangles (measured centre,
     true size and heading; :mod:`raltper_gym.envs.observation` gives the exact rules).
 
-    Slots hold the K nearest cars (centre distance) within ``perception_distance`` and are
-    *sticky*: a car keeps its slot while it stays among them, a car joining takes the slot
-    that has been free longest, and ``obstacles_id`` changes whenever a slot's car does (so
-    a tracker keyed by slot restarts there). Each car is the rectangle ``obstacles_size``
-    centred at its (true) position with heading ``obstacles_heading`` (``docs/math.md`` section 3: a
-    polygon with a Gaussian centre ``N(obstacles, σ² I)``).
+    Slots hold the K nearest cars (centre distance) within ``perception_distance`` (and within
+    ``detection_range`` when set: a car is masked until its true centre is that close to the ego
+    centre, and masked again when it leaves that range) and are *sticky*: a car keeps its slot
+    while it stays among them, a car joining takes the slot that has been free longest, and
+    ``obstacles_id`` changes whenever a slot's car does (so a tracker keyed by slot restarts
+    there). Each car is the rectangle ``obstacles_size`` centred at its (true) position with
+    heading ``obstacles_heading`` (``docs/math.md`` section 3: a polygon with a Gaussian centre
+    ``N(obstacles, σ² I)``).
 
     ## Rewards
 
@@ -138,22 +140,25 @@ class HighwayEnv(HighwayEnvBase):
     ``gym.make("RaltperHighway-v0", render_mode=None | "rgb_array" | "human", config={...})``
     with keys of :meth:`default_config`: ``dt`` (s), ``simulation_frequency`` (Hz),
     ``max_steps``, ``lanes_count``, ``vehicles_count``, ``vehicles_density``,
-    ``obstacles_count`` (K), ``perception_distance`` (m), ``position_noise_std`` (m),
-    ``goal_distance`` (m), ``success_on_survival``, ``acceleration_range`` (m/s²),
-    ``steering_max`` (rad), ``speed_range`` (m/s), ``alpha``, ``highway_config`` (a dict of
-    further highway-env keys, e.g. ``{"other_vehicles_type": ...}``), ``observation`` (the
-    optional sensor keys, ``{"ranges": 0, "max_range": 50.0, "dynamic": False}``). Unknown keys
-    and impossible values raise ``ValueError``; a value of the wrong type raises ``TypeError``
-    naming the key and the expected type (:mod:`raltper_gym.config`). ``reset(options=...)``
-    accepts no options: any key raises ``ValueError``. Requires ``pip install
-    'raltper-gym[highway]'``. The class attribute ``planner_preset = "highway"`` names the
-    preset that ``planners.presets`` applies to this env.
+    ``obstacles_count`` (K), ``perception_distance`` (m), ``detection_range`` (m or None,
+    default None: the late-detection key of every env with dynamic obstacles; here the smaller
+    of it and ``perception_distance`` applies), ``position_noise_std`` (m), ``goal_distance``
+    (m), ``success_on_survival``, ``acceleration_range`` (m/s²), ``steering_max`` (rad),
+    ``speed_range`` (m/s), ``alpha``, ``highway_config`` (a dict of further highway-env keys,
+    e.g. ``{"other_vehicles_type": ...}``), ``observation`` (the optional sensor keys,
+    ``{"ranges": 0, "max_range": 50.0, "dynamic": False}``). Unknown keys and impossible values
+    raise ``ValueError``; a value of the wrong type raises ``TypeError`` naming the key and the
+    expected type (:mod:`raltper_gym.config`). ``reset(options=...)`` accepts no options: any
+    key raises ``ValueError``. Requires ``pip install 'raltper-gym[highway]'``. The class
+    attribute ``planner_preset = "highway"`` names the preset that ``planners.presets`` applies
+    to this env.
 
     ## Version History
 
     * v0: initial version (highway-env 1.12).
     * v0, later: the optional range-sensor keys ``ranges`` and ``goal_ego``
       (``config["observation"]``); the default observation is unchanged.
+    * v0, later: ``detection_range`` (default None: unchanged behaviour).
 
     """
 
@@ -168,6 +173,7 @@ class HighwayEnv(HighwayEnvBase):
                 "vehicles_count": 20,  # other cars, highway-fast-v0
                 "vehicles_density": 1.0,  # highway-env spacing factor (higher: denser)
                 "perception_distance": 200.0,  # m, cars further away are not observed
+                "detection_range": None,  # m: as perception_distance, the smaller wins; None: off
                 "position_noise_std": 0.3,  # m, per coordinate, measured car centres
                 "goal_distance": 500.0,  # m ahead of the start
                 "success_on_survival": True,  # reaching max_steps without a crash is success
@@ -175,8 +181,17 @@ class HighwayEnv(HighwayEnvBase):
         )
         return cfg
 
+    @classmethod
+    def optional_config_types(cls) -> dict[str, type]:
+        return {**super().optional_config_types(), "detection_range": float}
+
     def _validate(self, cfg: dict[str, Any]) -> None:
         super()._validate(cfg)
+        detection = cfg["detection_range"]
+        if detection is not None and not float(detection) > 0:
+            raise ValueError(
+                f"config['detection_range'] must be > 0 (m), or None (off), got {detection!r}"
+            )
         if int(cfg["lanes_count"]) < 1:
             raise ValueError(f"config['lanes_count'] must be >= 1, got {cfg['lanes_count']!r}")
         if int(cfg["vehicles_count"]) < 0:

@@ -425,6 +425,9 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
         d = np.hypot(*(self._positions() - ego).T)
         order = np.argsort(d, kind="stable")
         reach = float(self.config.get("perception_distance", math.inf))
+        detection = self.config.get("detection_range")
+        if detection is not None:
+            reach = min(reach, float(detection))
         chosen = [int(i) for i in order[:k] if d[i] <= reach]
         keep = set(chosen)
         for s in range(k):

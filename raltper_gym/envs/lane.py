@@ -6,13 +6,13 @@ from typing import Any
 
 import numpy as np
 
-from raltper_gym.envs.base import RaltperEnv
-from raltper_gym.scenarios import PedestrianModel, Scenario, lane_scenario
+from raltper_gym.envs.lane_base import LaneBaseEnv
+from raltper_gym.scenarios import PedestrianModel
 
 __all__ = ["LaneEnv"]
 
 
-class LaneEnv(RaltperEnv):
+class LaneEnv(LaneBaseEnv):
     """
     ## Description
 
@@ -92,25 +92,29 @@ class LaneEnv(RaltperEnv):
 
     ## Arguments
 
-    ``gym.make("RaltperLane-v0", render_mode=None | "rgb_array" | "human", config={...})``
-    with keys of :meth:`default_config`: ``dt``, ``max_steps``, ``lane_width``,
-    ``lane_length``, ``goal_distance``, ``pedestrian_speed``, ``pedestrian_x``,
-    ``pedestrian_y``, ``pedestrian_radius``, ``pedestrian_lateral_reversion``,
-    ``process_noise_std``, ``measurement_noise_std``, ``v_max``, ``omega_max``,
-    ``ego_length``, ``ego_width``, ``goal_tolerance``, ``alpha``, ``reward``, ``observation``
-    (``{"ranges": 0, "max_range": 10.0, "dynamic": False}``, the optional sensor keys).
-    Unknown keys and impossible values raise ``ValueError``; a value of the wrong type
-    (``"dt": "fast"``, ``"max_steps": 2.5``, ``"reward": 5``) raises ``TypeError`` naming the
-    key and the expected type (the rules of :mod:`raltper_gym.config`: int keys take integers
-    only, ``3.0`` included among the refused). ``reset(options=...)`` accepts no options: any
-    key raises ``ValueError``. The class attribute ``planner_preset`` (``"paper"``) names the
-    preset that ``planners.presets`` applies to this env.
+    ``gym.make("RaltperLane-v0", render_mode=None | "rgb_array" | "human", config={...})`` with
+    keys of :meth:`default_config`: ``dt``, ``max_steps``, ``lane_width``, ``lane_length``,
+    ``goal_distance``, ``pedestrian_speed``, ``pedestrian_x``, ``pedestrian_y``,
+    ``pedestrian_radius``, ``pedestrian_lateral_reversion``, ``process_noise_std``,
+    ``measurement_noise_std``, ``v_max``, ``omega_max``, ``ego_length``, ``ego_width``,
+    ``goal_tolerance``, ``alpha``, ``reward``, ``observation`` (``{"ranges": 0, "max_range":
+    10.0, "dynamic": False}``, the optional sensor keys), ``detection_range`` (m, default None:
+    the pedestrian is always observed; else its slot holds the measurement on the steps its true
+    centre is within that distance of the ego centre and zeros, mask 0, on the others: masked
+    until first in range, masked again when it leaves range; ``info`` always uses the true
+    position). Unknown keys and impossible values raise ``ValueError``; a value of the wrong
+    type (``"dt": "fast"``, ``"max_steps": 2.5``, ``"reward": 5``) raises ``TypeError`` naming
+    the key and the expected type (the rules of :mod:`raltper_gym.config`: int keys take
+    integers only, ``3.0`` included among the refused). ``reset(options=...)`` accepts no
+    options: any key raises ``ValueError``. The class attribute ``planner_preset`` (``"paper"``)
+    names the preset that ``planners.presets`` applies to this env.
 
     ## Version History
 
     * v0: initial version.
     * v0, later: the optional range-sensor keys ``ranges`` and ``goal_ego``
       (``config["observation"]``); the default observation is unchanged.
+    * v0, later: ``detection_range`` (default None: unchanged behaviour).
 
     """
 
@@ -118,51 +122,28 @@ class LaneEnv(RaltperEnv):
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
-        cfg = cls._common_config()
+        cfg = cls._lane_config()
         cfg.update(
             {
-                "lane_width": 3.0,  # m
-                "lane_length": 40.0,  # m, lane runs from x = -5 to lane_length
-                "goal_distance": 30.0,  # m ahead of the start
-                "pedestrian_speed": 1.0,  # m/s along +x
+                "pedestrian_speed": 1.0,  # m/s along +x (negative: oncoming)
                 "pedestrian_x": 6.0,  # m ahead of the ego's centre at reset
                 "pedestrian_y": 1.15,  # m, lateral line the pedestrian keeps to
-                "pedestrian_radius": 0.3,  # m
                 "pedestrian_lateral_reversion": 0.3,  # per step, in [0, 1)
-                "process_noise_std": 0.05,  # m per step and coordinate
-                "measurement_noise_std": 0.1,  # m per coordinate
             }
         )
         return cfg
 
-    def _validate(self, cfg: dict[str, Any]) -> None:
-        super()._validate(cfg)
-        for key in ("process_noise_std", "measurement_noise_std"):
-            if float(cfg[key]) < 0:
-                raise ValueError(f"config[{key!r}] must be >= 0, got {cfg[key]!r}")
-        if float(cfg["pedestrian_radius"]) <= 0:
-            raise ValueError("config['pedestrian_radius'] must be > 0")
+    def _validate_pedestrians(self, cfg: dict[str, Any]) -> None:
         half = float(cfg["lane_width"]) / 2
-        if float(cfg["lane_width"]) <= float(cfg["ego_width"]):
-            raise ValueError(
-                f"lane_width ({cfg['lane_width']} m) must exceed ego_width "
-                f"({cfg['ego_width']} m): the ego could not fit in the lane"
-            )
         if abs(float(cfg["pedestrian_y"])) + float(cfg["pedestrian_radius"]) > half:
             raise ValueError(
                 f"pedestrian_y = {cfg['pedestrian_y']} m puts the pedestrian outside the lane; "
                 f"use |pedestrian_y| <= {half - float(cfg['pedestrian_radius']):.2f}"
             )
-        g = float(cfg["goal_distance"])
-        if not 0 < g <= float(cfg["lane_length"]) - float(cfg["ego_length"]) / 2:
-            raise ValueError(
-                f"goal_distance = {g} m lies outside the lane (0, lane_length - ego_length/2]; "
-                "increase lane_length or reduce goal_distance"
-            )
         if not 0.0 <= float(cfg["pedestrian_lateral_reversion"]) < 1.0:
             raise ValueError("config['pedestrian_lateral_reversion'] must lie in [0, 1)")
 
-    def _make_scenario(self, rng: np.random.Generator) -> Scenario:
+    def _pedestrians(self, rng: np.random.Generator) -> tuple[PedestrianModel, ...]:
         cfg = self.config
         ped = PedestrianModel(
             start=(float(cfg["pedestrian_x"]), float(cfg["pedestrian_y"])),
@@ -173,13 +154,4 @@ class LaneEnv(RaltperEnv):
             process_noise_std=float(cfg["process_noise_std"]),
             measurement_noise_std=float(cfg["measurement_noise_std"]),
         )
-        sc = lane_scenario(
-            dt=float(cfg["dt"]),
-            lane_width=float(cfg["lane_width"]),
-            lane_length=float(cfg["lane_length"]),
-            goal_distance=float(cfg["goal_distance"]),
-            length=float(cfg["ego_length"]),
-            width=float(cfg["ego_width"]),
-            pedestrians=(ped,),
-        )
-        return sc
+        return (ped,)

@@ -49,6 +49,13 @@ wrapped to ``[-π, π)``), clipped to the ``±`` :func:`goal_ego_bound` box.
 ``obstacles_mask`` is a ``MultiBinary(K)``; a car's rectangle is ``obstacles_size`` centred at
 its position with heading ``obstacles_heading``; its speed is along its heading.
 
+Late detection: the envs with dynamic obstacles take ``config["detection_range"]`` (m,
+default None: always observed). A slot then holds its obstacle (mask 1, the measurement)
+only on the steps the obstacle's *true* centre is within that distance of the ego centre,
+and zeros with mask 0 on the others: masked until it first comes within range, masked again
+whenever it leaves range. ``info`` (``clearance``, ``collision``, ``true_obstacles``) always
+uses the true positions.
+
 Bounds of the boxes: positions lie in the drivable area's bounding box widened by
 :data:`POSITION_MARGIN` on every side (:func:`position_box`; measurements beyond it are
 clipped), headings in ``[-π, π]``; the vehicle ego's speed lies in ``speed_range`` widened by

@@ -4,17 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
-from raltper_gym.envs.base import RaltperEnv
-from raltper_gym.scenarios import Scenario, open_area_paper, open_area_random
+from raltper_gym.envs.open_area_base import OpenAreaBaseEnv
 
 __all__ = ["OpenAreaEnv"]
 
-_LAYOUTS = ("paper", "random")
 
-
-class OpenAreaEnv(RaltperEnv):
+class OpenAreaEnv(OpenAreaBaseEnv):
     """
     ## Description
 
@@ -59,7 +54,15 @@ class OpenAreaEnv(RaltperEnv):
 
     ## Starting State
 
-    Ego at ``(2, 2, π/4)``, at rest.
+    Ego at ``(2, 2, π/4)``, at rest. ``start_jitter = [a, b]`` (m, rad; default ``[0, 0]``,
+    the paper's exact start) moves it by ``U(-a, a)`` per coordinate and turns it by
+    ``U(-b, b)``, drawn from ``self.np_random`` at each reset and redrawn (at most 100 times,
+    then the exact start) until the footprint is inside the area and ≥ 0.1 m from every
+    obstacle; ``a <= 1`` m, ``b <= π``. With the defaults (``layout="paper"``,
+    ``start_jitter=[0, 0]``) every seed of the paper layout is the same episode: nothing in it
+    is random, so repeated episodes are one world, not independent samples (the evaluation
+    reports the number of distinct worlds); pass a jitter or ``layout="random"`` for distinct
+    worlds.
 
     ## Episode End
 
@@ -81,21 +84,22 @@ class OpenAreaEnv(RaltperEnv):
     ## Arguments
 
     ``gym.make("RaltperOpenArea-v0", render_mode=None | "rgb_array" | "human", config={...})``
-    with keys ``layout`` (``"paper"`` or ``"random"``), ``n_random_obstacles``, ``dt``,
-    ``max_steps``, ``v_max``, ``omega_max``, ``ego_length``, ``ego_width``,
-    ``goal_tolerance``, ``alpha``, ``reward``, ``observation`` (the optional sensor keys,
-    ``{"ranges": 0, "max_range": 10.0, "dynamic": False}``).
-    Unknown keys and impossible values raise ``ValueError``; a value of the wrong type
-    raises ``TypeError`` naming the key and the expected type (:mod:`raltper_gym.config`).
-    ``reset(options=...)`` accepts no options: any key raises ``ValueError``.
-    The class attribute ``planner_preset``
-    (``"paper"``) names the preset that ``planners.presets`` applies to this env.
+    with keys ``layout`` (``"paper"`` or ``"random"``), ``n_random_obstacles``, ``start_jitter``
+    (``[m, rad]``, default ``[0, 0]``), ``dt``, ``max_steps``, ``v_max``, ``omega_max``,
+    ``ego_length``, ``ego_width``, ``goal_tolerance``, ``alpha``, ``reward``, ``observation``
+    (the optional sensor keys, ``{"ranges": 0, "max_range": 10.0, "dynamic": False}``). Unknown
+    keys and impossible values raise ``ValueError``; a value of the wrong type raises
+    ``TypeError`` naming the key and the expected type (:mod:`raltper_gym.config`).
+    ``reset(options=...)`` accepts no options: any key raises ``ValueError``. The class
+    attribute ``planner_preset`` (``"paper"``) names the preset that ``planners.presets``
+    applies to this env.
 
     ## Version History
 
     * v0: initial version.
     * v0, later: the optional range-sensor keys ``ranges`` and ``goal_ego``
       (``config["observation"]``); the default observation is unchanged.
+    * v0, later: ``start_jitter`` (default ``[0, 0]``: unchanged behaviour).
 
     """
 
@@ -103,24 +107,4 @@ class OpenAreaEnv(RaltperEnv):
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
-        cfg = cls._common_config()
-        cfg.update({"layout": "paper", "n_random_obstacles": 4})
-        return cfg
-
-    def _validate(self, cfg: dict[str, Any]) -> None:
-        super()._validate(cfg)
-        if cfg["layout"] not in _LAYOUTS:
-            raise ValueError(f"config['layout'] must be one of {_LAYOUTS}, got {cfg['layout']!r}")
-        if int(cfg["n_random_obstacles"]) < 0:
-            raise ValueError("config['n_random_obstacles'] must be >= 0")
-        if float(cfg["ego_length"]) > 6 or float(cfg["ego_width"]) > 6:
-            raise ValueError("the ego must be smaller than half the 12 m area (6 m)")
-
-    def _make_scenario(self, rng: np.random.Generator) -> Scenario:
-        cfg = self.config
-        length, width, dt = float(cfg["ego_length"]), float(cfg["ego_width"]), float(cfg["dt"])
-        if cfg["layout"] == "paper":
-            return open_area_paper(dt=dt, length=length, width=width)
-        return open_area_random(
-            rng, dt=dt, length=length, width=width, n_obstacles=int(cfg["n_random_obstacles"])
-        )
+        return cls._open_area_config()
