@@ -100,12 +100,11 @@ class ObstacleTracks:
         if slot < len(peds):
             p = peds[slot]
             if cfg.tracker == "kf":
-                heading = float(getattr(p, "heading", 0.0))
-                opts.setdefault("lateral_reversion", p.lateral_reversion)
+                # the KF's lane-keeping reversion acts on y: only for walkers along ±x
+                along_x = abs(math.sin(float(p.heading))) < 1e-9
+                opts.setdefault("lateral_reversion", p.lateral_reversion if along_x else 0.0)
                 opts.setdefault("lateral_reference", p.lateral_reference)
-                opts.setdefault(
-                    "initial_velocity", (p.speed * math.cos(heading), p.speed * math.sin(heading))
-                )
+                opts.setdefault("initial_velocity", tuple(float(v) for v in p.velocity))
             return p.radius, p.process_noise_std, p.measurement_noise_std, opts
         r = 0.1 if self._measurement_std is None else self._measurement_std
         q = cfg.obstacle_process_std

@@ -27,6 +27,9 @@ from raltper_gym.scenarios import Scenario
 
 __all__ = ["RaltperEnv"]
 
+#: float config keys for which inf is meaningful (every other float must be finite)
+_MAY_BE_INF = frozenset({"detection_range"})
+
 
 class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     """Base class: a differential-drive ego among static shapes and walking pedestrians.
@@ -97,6 +100,9 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         }
 
     def _validate(self, cfg: dict[str, Any]) -> None:
+        for key, value in cfg.items():
+            if isinstance(value, float) and not math.isfinite(value) and key not in _MAY_BE_INF:
+                raise ValueError(f"config[{key!r}] must be finite, got {value!r}")
         positive = ("dt", "v_max", "omega_max", "ego_length", "ego_width", "goal_tolerance")
         for key in positive:
             if not float(cfg[key]) > 0:
@@ -106,6 +112,14 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         if not 0.0 < float(cfg["alpha"]) < 1.0:
             raise ValueError(f"config['alpha'] must lie in (0, 1), got {cfg['alpha']!r}")
         self._validate_observation(cfg)
+
+    def _validate_detection(self, cfg: dict[str, Any]) -> None:
+        """Check ``detection_range`` (envs with dynamic obstacles have it)."""
+        r = cfg.get("detection_range")
+        if r is not None and not float(r) > 0:
+            raise ValueError(
+                f"config['detection_range'] must be > 0 (m), or None (always observed), got {r!r}"
+            )
 
     @abstractmethod
     def _make_scenario(self, rng: np.random.Generator) -> Scenario:
@@ -134,12 +148,15 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._u_lo = [float(v) for v in self.model.control_lower]
         self._u_hi = [float(v) for v in self.model.control_upper]
         self._sensor = self._make_sensor(sc)
+        det = self.config.get("detection_range")
+        self._detection_range = None if det is None else float(det)
         self._sensor_dynamic = bool(self.config["observation"]["dynamic"])
 
     # ---------------------------------------------------------------- episode
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        self._check_reset_options(options)
         super().reset(seed=seed)
         limit = None if self.spec is None else self.spec.max_episode_steps
         if limit is not None and limit < int(self.config["max_steps"]) and not self._warned:
@@ -255,6 +272,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         k = self.max_obstacles
         obstacles = np.zeros((k, 2), dtype=np.float32)
         mask = np.zeros(k, dtype=np.int8)
+        s = self._state
         if self._world is not None and self._world.n:
             meas = self._world.measured(self._k)
             n = min(k, meas.shape[0])
@@ -263,7 +281,11 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             lo, hi = self._obs_low, self._obs_high
             if obstacles.min() < lo.min() or obstacles.max() > hi.max():
                 obstacles[:n] = np.clip(meas[:n], lo, hi)
-        s = self._state
+            if self._detection_range is not None:
+                true = self._world.true(self._k)[:n]
+                hidden = np.hypot(true[:, 0] - s[0], true[:, 1] - s[1]) > self._detection_range
+                obstacles[:n][hidden] = 0.0
+                mask[:n][hidden] = 0
         out: dict[str, np.ndarray] = {
             EGO: np.array((s[0], s[1], s[2]), dtype=np.float32),
             GOAL: self._goal_obs.copy(),
