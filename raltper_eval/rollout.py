@@ -30,6 +30,7 @@ import numpy as np
 
 import raltper_gym  # noqa: F401  (registers the env ids)
 from planners import make_policy
+from planners.registry import MPC_POLICIES as _MPC_POLICIES
 from raltper_eval.realtime import ComputeModel, latency_steps
 from raltper_eval.worlds import WorldHash
 from raltper_gym.metrics import episode_metrics
@@ -37,6 +38,7 @@ from raltper_gym.metrics import episode_metrics
 __all__ = [
     "CSV_COLUMNS",
     "MPC_POLICIES",
+    "PLANNER_COUNTS",
     "RISK_POLICIES",
     "TIMING_COLUMNS",
     "EpisodeTask",
@@ -49,9 +51,15 @@ __all__ = [
 ]
 
 #: policies built on the RALTPER NMPC (``policy_config`` is a :class:`~planners.RaltperConfig`)
-MPC_POLICIES = ("raltper", "raltper-halfspace", "disk", "nominal")
-#: MPC policies whose constraints depend on α (the ones an α sweep varies)
-RISK_POLICIES = ("raltper", "raltper-halfspace", "disk")
+MPC_POLICIES = tuple(_MPC_POLICIES)
+#: MPC policies whose constraints depend on α (the ones an α sweep varies): all but those
+#: defined by ``risk_aware=False``
+RISK_POLICIES = tuple(
+    name for name, cls in _MPC_POLICIES.items() if cls.defining_fields.get("risk_aware", True)
+)
+#: the planner's counts reported as columns beside solves / failures / fallbacks / stalls /
+#: replans / cap_hits (``policy.stats()``; 0 for policies that do not count them)
+PLANNER_COUNTS = ("waits", "contingencies", "unverified", "interventions", "dropouts")
 #: columns of ``episodes.csv``, in order
 CSV_COLUMNS = (
     "env",
@@ -88,6 +96,11 @@ CSV_COLUMNS = (
     "stalls",
     "replans",
     "cap_hits",
+    "waits",
+    "contingencies",
+    "unverified",
+    "interventions",
+    "dropouts",
     "iterations_mean",
     "iterations_total",
     "solver_statuses",
@@ -124,6 +137,7 @@ BOOL_COLUMNS: tuple[str, ...] = ("success", "collision", "offroad", "terminated"
 INT_COLUMNS: tuple[str, ...] = ("seed", "steps", "lane_departures", "offroad_steps")
 INT_COLUMNS += ("lon_jerk_violations", "jerk_violations", "solves", "solver_failures")
 INT_COLUMNS += ("fallbacks", "stalls", "replans", "cap_hits", "iterations_total")
+INT_COLUMNS += ("waits", "contingencies", "unverified", "interventions", "dropouts")
 INT_COLUMNS += ("policy_calls", "busy_steps", "deadline_misses")
 
 
@@ -345,6 +359,7 @@ def run_episode(
             "stalls": int(stats.get("stalls", 0)),
             "replans": int(stats.get("replans", 0)),
             "cap_hits": int(stats.get("cap_hits", 0)),
+            **{key: int(stats.get(key, 0)) for key in PLANNER_COUNTS},
             "iterations_mean": float(np.mean(its)) if its else math.nan,
             "iterations_total": int(sum(its)),
             "solver_statuses": json.dumps(dict(sorted(statuses.items()))),

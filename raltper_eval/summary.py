@@ -60,8 +60,15 @@ POLICY_KEYS = (
     "compute_ms_p99",
     "compute_ms_max",
     "fallbacks",
+    "fallback_rate",
     "stalls",
     "cap_hits",
+    "cap_hit_rate",
+    "waits",
+    "contingencies",
+    "unverified",
+    "interventions",
+    "dropouts",
     "deadline_misses",
     "deadline_miss_rate",
     "solver_statuses",
@@ -71,6 +78,10 @@ POLICY_KEYS = (
 )
 #: top-level keys of ``summary.json``, in order (API.md's four first; the rest when present)
 TOP_KEYS = ("env", "seed", "episodes", "policies", "realtime", "interrupted", "notes")
+
+
+def _rate(events: int, trials: int) -> float:
+    return events / trials if trials else math.nan
 
 
 def _finite(values: Sequence[Any]) -> np.ndarray:
@@ -184,8 +195,12 @@ def policy_summary(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "compute_ms_p99": compute["p99"],
         "compute_ms_max": compute["max"],
         "fallbacks": total("fallbacks"),
+        "fallback_rate": _rate(total("fallbacks"), total("steps")) if has_solver else math.nan,
         "stalls": total("stalls"),
         "cap_hits": total("cap_hits"),
+        "cap_hit_rate": _rate(total("cap_hits"), total("solves")) if has_solver else math.nan,
+        **{key: total(key) for key in ("waits", "contingencies", "unverified")},
+        **{key: total(key) for key in ("interventions", "dropouts")},
         "deadline_misses": misses,
         "deadline_miss_rate": misses / calls if calls else math.nan,
         "solver_statuses": dict(sorted(statuses.items())),
