@@ -67,7 +67,9 @@ STATS_KEYS = (
 
 # ------------------------------------------------------------------------------- problem cache
 _PROBLEMS: dict[tuple[Any, ...], NMPCProblem] = {}
-_SLOW_WARNED: set[int] = set()
+#: CPU times (ms) of the first warm-started solves of each problem (the speed test)
+_TEST_SOLVES: dict[int, list[float]] = {}
+_N_TEST_SOLVES = 5
 
 
 def _problem(model: VehicleModel, footprint: Polygon | Disk, cfg: NMPCConfig) -> NMPCProblem:
@@ -384,23 +386,28 @@ class RaltperPlanner:
         cpu_ms = 1e3 * (time.process_time() - cpu0)
         self.stats["solves"] += 1
         self.stats["cap_hits"] += int(res.cap_hit)
-        # the first warm-started solve is the test solve: warn once per problem when even it
-        # takes more CPU time than the control period (a horizon too long for real-time use;
+        # the first warm-started solves are the test solves: warn once per problem when their
+        # median CPU time exceeds the control period (a horizon too long for real-time use;
         # CPU, not wall, time, so that a busy machine does not raise it)
-        key = id(self.problem)
-        warm = lam_g0 is not None
-        if warm and key not in _SLOW_WARNED and cpu_ms > 1e3 * self.dt:
-            _SLOW_WARNED.add(key)
-            warnings.warn(
-                f"a warm-started NMPC solve took {cpu_ms:.0f} ms of CPU, longer than the control "
-                f"period ({1e3 * self.dt:.0f} ms) at horizon {self.N}: choose a shorter "
-                "horizon or a faster solver backend for real-time use",
-                RuntimeWarning,
-                stacklevel=3,
-            )
-        if warm:
-            _SLOW_WARNED.add(key)  # checked once per problem
+        if lam_g0 is not None:
+            self._check_speed(cpu_ms)
         return res
+
+    def _check_speed(self, cpu_ms: float) -> None:
+        key = id(self.problem)
+        seen = _TEST_SOLVES.setdefault(key, [])
+        if len(seen) >= _N_TEST_SOLVES:
+            return
+        seen.append(cpu_ms)
+        if len(seen) == _N_TEST_SOLVES and float(np.median(seen)) > 1e3 * self.dt:
+            warnings.warn(
+                f"warm-started NMPC solves take {np.median(seen):.0f} ms of CPU (median of "
+                f"{_N_TEST_SOLVES}), longer than the control period ({1e3 * self.dt:.0f} ms) "
+                f"at horizon {self.N}: choose a shorter horizon or a faster solver backend "
+                "for real-time use",
+                RuntimeWarning,
+                stacklevel=4,
+            )
 
     # ------------------------------------------------------------------ what to execute
     def _verified(

@@ -57,36 +57,31 @@ def test_from_dict_is_checked_and_nested() -> None:
         RaltperConfig.from_dict([("alpha", 0.1)])  # type: ignore[arg-type]
 
 
-def test_a_solve_slower_than_the_control_period_warns_once(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """The first warm-started solve is the test solve: it warns when its CPU time exceeds the
-    control period, naming the horizon (the CPU clock is made slow here: a real horizon that
-    long, e.g. 200 steps, takes ~0.3 s of CPU per warm solve and 20 s to test)."""
+def test_solves_slower_than_the_control_period_warn_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The first five warm-started solves are the speed test: when their median CPU time
+    exceeds the control period, one warning names the horizon. (The CPU clock is made slow
+    here: a horizon long enough for this, e.g. 200 steps, takes ~0.3 s of CPU per warm
+    solve and over 20 s to test.)"""
     import planners.raltper.planner as planner_module
-
-    clock = {"t": 0.0}
-
-    def slow_clock() -> float:
-        clock["t"] += 0.1  # each reading 0.1 s later: a solve "takes" 0.1 s of CPU ...
-        return clock["t"]
 
     env = gym.make("RaltperLane-v0")
     policy = RaltperPolicy.from_env(env, RaltperConfig(horizon=7))
     obs, _ = env.reset(seed=0)
-    policy.predict(obs)  # cold solve: not the test solve
-    monkeypatch.setattr(planner_module.time, "process_time", slow_clock)
-    clock["t"] = 0.0
-    # ... plus 0.05 s between the two readings: more than dt = 0.1 s in total
+    policy.predict(obs)  # a cold solve: not part of the test
+    monkeypatch.setattr(planner_module, "_TEST_SOLVES", {})  # problems are shared per process
+    clock = {"t": 0.0}
+    monkeypatch.setattr(planner_module.time, "process_time", lambda: clock["t"])
     orig = planner_module.NMPCProblem.solve
 
-    def solve(self: object, *a: object, **k: object) -> object:
-        clock["t"] += 0.05
+    def slow_solve(self: object, *a: object, **k: object) -> object:
+        clock["t"] += 0.15  # each solve "takes" 0.15 s of CPU, more than dt = 0.1 s
         return orig(self, *a, **k)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(planner_module.NMPCProblem, "solve", solve)
+    monkeypatch.setattr(planner_module.NMPCProblem, "solve", slow_solve)
     with pytest.warns(RuntimeWarning, match="longer than the control period.*horizon 7"):
-        policy.predict(obs)
+        for _ in range(8):
+            action, _ = policy.predict(obs)
+            obs, *_ = env.step(action)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         policy.predict(obs)  # once per problem
