@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -36,6 +37,7 @@ __all__ = [
 ]
 
 _TOL = 1e-3  # m, slack of the exact check against the NLP's own tolerance
+_FAR = 1.0  # m: a pair whose bounding circles leave this margin gets no exact distance
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,14 @@ class SafetyCheck:
         self.static_margin = float(static_margin)
         self.drivable_margin = float(drivable_margin)
         self._static: list[Shape] = list(scenario.static_obstacles)
+        # bounding circles (centre, radius) of the static obstacles and of the footprint: a
+        # pair whose circles are far apart needs no exact distance (docs/math.md 8)
+        self._static_circles = [_circle(shape) for shape in self._static]
+        self._reach = (
+            float(footprint.radius)
+            if isinstance(footprint, Disk)
+            else float(np.max(np.hypot(*np.asarray(footprint.vertices).T)))
+        )
 
     def _body(self, pose: np.ndarray) -> tuple[Polygon | Disk, np.ndarray, float]:
         body = self.footprint
@@ -96,11 +106,20 @@ class SafetyCheck:
                 if long
                 else [s for s in obstacles.slots if s is not None]
             )
+        radii = [_car_radius(slot) if isinstance(slot, PolygonSlot) else 0.0 for slot in dynamic]
         for k, x in enumerate(np.asarray(states, dtype=float)):
             ego, corners, inner = self._body(x[:3])
             margins = [float(np.min(area.b - inner - corners @ area.A.T))]
-            margins += [distance(ego, s) - self.static_margin for s in self._static]
-            margins += [_dynamic_margin(ego, slot, k) for slot in dynamic]
+            for shape, (c, r) in zip(self._static, self._static_circles, strict=True):
+                lower = float(np.hypot(x[0] - c[0], x[1] - c[1])) - r - self._reach
+                if lower - self.static_margin > _FAR:
+                    margins.append(lower - self.static_margin)  # a lower bound, far from 0
+                else:
+                    margins.append(distance(ego, shape) - self.static_margin)
+            margins += [
+                _dynamic_margin(ego, slot, k, x, self._reach, radius)
+                for slot, radius in zip(dynamic, radii, strict=True)
+            ]
             m = min(margins)
             worst = min(worst, m)
             if m < -_TOL and first is None:
@@ -110,16 +129,49 @@ class SafetyCheck:
         return CheckResult(first is None, first, float(worst))
 
 
-def _dynamic_margin(ego: Polygon | Disk, slot: EllipseSlot | PolygonSlot, k: int) -> float:
+def _circle(shape: Shape) -> tuple[np.ndarray, float]:
+    """A bounding circle ``(centre, radius)`` of a shape (m)."""
+    if isinstance(shape, Disk):
+        return np.asarray(shape.center, float), float(shape.radius)
+    if isinstance(shape, Ellipse):
+        return np.asarray(shape.center, float), float(np.max(shape.semi_axes))
+    c = np.asarray(shape.centroid, float)
+    return c, float(shape.circumradius(c))
+
+
+def _car_radius(slot: PolygonSlot) -> float:
+    """A bound (m) on how far a car's κ-σ-inflated rectangle reaches from its mean centre,
+    over every prediction row."""
+    body = Polygon.from_halfspaces(slot.A, slot.b)
+    grow = slot.kappa * np.sqrt(np.einsum("ij,kjl,il->ki", slot.A, slot.covs, slot.A))
+    return float(body.circumradius(np.zeros(2))) + float(np.max(grow, initial=0.0)) * math.sqrt(2)
+
+
+def _dynamic_margin(
+    ego: Polygon | Disk,
+    slot: EllipseSlot | PolygonSlot,
+    k: int,
+    x: np.ndarray,
+    reach: float,
+    car_radius: float = 0.0,
+) -> float:
     """Distance (m) from the ego to the slot's κ-risk region at prediction row ``k``, minus
-    its d_min."""
+    its d_min (a lower bound from bounding circles when that is already far from 0)."""
     if isinstance(slot, EllipseSlot):
         kk = min(k, len(slot.means) - 1)
         S = slot.kappa**2 * slot.covs[kk] + 1e-9 * np.eye(2)
-        return distance(ego, Ellipse(slot.means[kk], S)) - slot.d_min
+        m = slot.means[kk]
+        radius = float(np.sqrt(np.max(np.linalg.eigvalsh(S))))
+        lower = float(np.hypot(x[0] - m[0], x[1] - m[1])) - radius - reach - slot.d_min
+        if lower > _FAR:
+            return lower
+        return distance(ego, Ellipse(m, S)) - slot.d_min
     kk = min(k, len(slot.centers) - 1)
-    # the car at its mean, each face pushed out by its κ-σ risk margin (docs/math.md 3)
     c = slot.centers[kk]
+    lower = float(np.hypot(x[0] - c[0], x[1] - c[1])) - car_radius - reach - slot.d_min
+    if lower > _FAR:
+        return lower
+    # the car at its mean, each face pushed out by its κ-σ risk margin (docs/math.md 3)
     grow = slot.kappa * np.sqrt(np.einsum("ij,jk,ik->i", slot.A, slot.covs[kk], slot.A))
     car = Polygon.from_halfspaces(slot.A, slot.b + slot.A @ c + grow)
     return distance(ego, car) - slot.d_min

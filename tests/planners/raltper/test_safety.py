@@ -3,8 +3,6 @@ kept contingency is risk-feasible (checked here independently with the exact geo
 
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -93,3 +91,55 @@ def test_the_kept_contingency_is_risk_feasible_on_every_step_of_a_closed_loop() 
     # ~1 m/s, so its predicted region overtakes any stop within 6 s) and at the goal (the ego
     # stops at the lane centre, in the path of the walker it overtook)
     assert unverified_midway == [], unverified_midway
+
+
+def test_bounding_circles_never_change_the_verdict() -> None:
+    """The check skips exact distances only where bounding circles are > 1 m apart: on random
+    states its verdict and first violation equal a brute-force exact check."""
+    from planners.nmpc import EllipseSlot, PolygonSlot
+    from planners.raltper.tracking import CycleObstacles
+    from raltper_gym.scenarios import open_area_paper
+
+    sc = open_area_paper()
+    check = SafetyCheck(sc, sc.footprint, static_margin=0.05)
+    rng = np.random.default_rng(3)
+    n = 12
+    walker = EllipseSlot(
+        np.tile([6.0, 6.0], (n, 1)), np.tile(0.04 * np.eye(2), (n, 1, 1)), 2.0, 0.35
+    )
+    body = Polygon.rectangle(3.0, 1.5, heading=0.4)
+    car = PolygonSlot(
+        body.A, body.b, np.tile([4.0, 8.0], (n, 1)), np.tile(0.02 * np.eye(2), (n, 1, 1)), 2.0, 0.2
+    )
+    obstacles = CycleObstacles(
+        [],
+        [(walker, None), (car, None)],
+        np.zeros((0, n, 2)),  # type: ignore[list-item]
+        np.zeros((0, n, 2, 2)),
+        np.zeros(0),
+        np.zeros(0, int),
+        2.0,
+        0.1,
+        0,
+    )
+    for _ in range(40):
+        states = np.column_stack(
+            [rng.uniform(1, 11, n), rng.uniform(1, 11, n), rng.uniform(-3, 3, n)]
+        )
+        fast = check.check(states, obstacles, long=True)
+        margins = []
+        for x in states:
+            ego = sc.footprint.transformed(x)
+            m = [float(np.min(sc.drivable.b - ego.vertices @ sc.drivable.A.T))]
+            m += [distance(ego, s) - 0.05 for s in sc.static_obstacles]
+            m.append(
+                distance(ego, Ellipse(walker.means[0], 4.0 * walker.covs[0] + 1e-9 * np.eye(2)))
+                - 0.35
+            )
+            grow = 2.0 * np.sqrt(np.einsum("ij,jk,ik->i", car.A, car.covs[0], car.A))
+            inflated = Polygon.from_halfspaces(car.A, car.b + car.A @ car.centers[0] + grow)
+            m.append(distance(ego, inflated) - 0.2)
+            margins.append(min(m))
+        bad = [k + 1 for k, m in enumerate(margins) if m < -1e-3]
+        assert fast.ok == (not bad)
+        assert fast.first_violation == (bad[0] if bad else None)
