@@ -55,9 +55,8 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as ex:
         rows = list(ex.map(episode, tasks))
-    print(
-        f"RaltperLane-v0 (paper settings), seeds 0..{args.seeds - 1}, {time.perf_counter() - t0:.0f} s"
-    )
+    wall = time.perf_counter() - t0
+    print(f"RaltperLane-v0 (paper settings), seeds 0..{args.seeds - 1}, {wall:.0f} s")
     print("| margin (m) | success | collisions | collision rate [95% CI] | mean time to goal (s) |")
     print("|---:|---:|---:|---|---:|")
     for m in margins:
@@ -68,9 +67,8 @@ def main(argv: list[str] | None = None) -> None:
         lo, hi = clopper_pearson(hits, n)
         times = [r[4] for r in mine if r[2]]
         mean_t = float(np.mean(times)) if times else math.nan
-        print(
-            f"| {m:.2f} | {wins}/{n} | {hits}/{n} | {hits / n:.2f} [{lo:.2f}, {hi:.2f}] | {mean_t:.1f} |"
-        )
+        rate = f"{hits / n:.2f} [{lo:.2f}, {hi:.2f}]"
+        print(f"| {m:.2f} | {wins}/{n} | {hits}/{n} | {rate} | {mean_t:.1f} |")
 
 
 if __name__ == "__main__":

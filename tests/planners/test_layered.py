@@ -62,9 +62,9 @@ def test_from_dict_and_overrides_round_trip() -> None:
 def test_types_are_checked_with_the_field_named() -> None:
     with pytest.raises(TypeError, match=r"Inner.a must be an int, got 1.5 \(float\)"):
         Inner(a=1.5)  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match="Outer.x must be a number"):
+    with pytest.raises(TypeError, match=r"Outer\.x must be a number"):
         Outer(x="1")  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match="Outer.name must be a string"):
+    with pytest.raises(TypeError, match=r"Outer\.name must be a string"):
         Outer(name=3)  # type: ignore[arg-type]
     Outer(x=None)
     Outer(x=2)  # an int is a number

@@ -49,7 +49,7 @@ def test_from_dict_is_checked_and_nested() -> None:
     cfg = RaltperConfig.from_dict({"alpha": 0.05, "nmpc": {"w_goal": 0.1}})
     assert cfg.explicit_fields == {"alpha", "nmpc"} and cfg.nmpc.explicit_fields == {"w_goal"}
     assert isinstance(cfg.nmpc, NMPCConfig) and cfg.nmpc.w_goal == 0.1
-    with pytest.raises(ValueError, match="unknown RaltperConfig setting.*'alpah'.*valid"):
+    with pytest.raises(ValueError, match=r"unknown RaltperConfig setting.*'alpah'.*valid"):
         RaltperConfig.from_dict({"alpah": 0.1})
     with pytest.raises(ValueError, match=r"unknown RaltperConfig.nmpc setting.*'w'"):
         RaltperConfig.from_dict({"nmpc": {"w": 1}})

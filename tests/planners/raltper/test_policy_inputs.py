@@ -21,7 +21,7 @@ def test_open_area_observations_given_to_a_lane_policy() -> None:
 def test_lane_observations_given_to_an_open_area_policy() -> None:
     policy = RaltperPolicy.from_env(gym.make("RaltperOpenArea-v0"))
     obs, _ = gym.make("RaltperLane-v0").reset(seed=0)
-    with pytest.raises(ValueError, match="goal .* outside the scenario's drivable area"):
+    with pytest.raises(ValueError, match=r"goal .* outside the scenario's drivable area"):
         policy.predict(obs)
 
 
@@ -37,7 +37,7 @@ def test_missing_keys_are_named() -> None:
     env = gym.make("RaltperLane-v0")
     policy = RaltperPolicy.from_env(env)
     obs, _ = env.reset(seed=0)
-    with pytest.raises(ValueError, match="lacks key.*'goal', 'obstacles', 'obstacles_mask'"):
+    with pytest.raises(ValueError, match=r"lacks key.*'goal', 'obstacles', 'obstacles_mask'"):
         policy.predict({"ego": obs["ego"]})
 
 
