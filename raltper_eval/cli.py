@@ -185,8 +185,9 @@ def _check_out_file(path: Path) -> None:
 
 
 def env_descriptions() -> dict[str, str]:
-    """Registered ``Raltper*`` ids -> one line: the first line of the env module's docstring
-    (without its ``ID:`` prefix), else the first prose line of the env class's docstring."""
+    """Registered ``Raltper*`` ids -> one line: the first paragraph of the env module's
+    docstring (without its ``ID:`` prefix), else the first prose paragraph of the env class's
+    docstring."""
     import inspect
 
     import gymnasium as gym
@@ -205,9 +206,19 @@ def env_descriptions() -> dict[str, str]:
         except Exception as err:  # an env whose extra is missing still gets listed
             docs = [f"(cannot import: {' '.join(str(err).split())})"]
         for doc in docs:
-            lines = [s.strip() for s in doc.splitlines() if s.strip() and not s.startswith("#")]
-            if lines:
-                line = lines[0]
+            # the first paragraph (a summary line may wrap), headings skipped
+            paragraph: list[str] = []
+            for raw in doc.splitlines():
+                text = raw.strip()
+                if text.startswith("#"):
+                    continue
+                if not text:
+                    if paragraph:
+                        break
+                    continue
+                paragraph.append(text)
+            if paragraph:
+                line = " ".join(paragraph)
                 break
         prefix = f"{env_id}:"
         out[env_id] = line[len(prefix) :].strip() if line.startswith(prefix) else line
@@ -216,10 +227,15 @@ def env_descriptions() -> dict[str, str]:
 
 # ------------------------------------------------------------------------------ commands
 def _envs(args: argparse.Namespace) -> int:
+    import textwrap
+
     descriptions = env_descriptions()
     width = max(len(i) for i in descriptions) if descriptions else 0
     for env_id, text in descriptions.items():
-        print(f"{env_id:<{width}}  {text}")
+        lines = textwrap.wrap(text, width=max(40, 100 - width - 2)) or [""]
+        print(f"{env_id:<{width}}  {lines[0]}")
+        for more in lines[1:]:
+            print(f"{'':<{width}}  {more}")
     return 0
 
 
