@@ -123,6 +123,36 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-plots", action="store_true", help="write no PNG plots")
     ev.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
 
+    ca = sub.add_parser(
+        "calibrate",
+        help="the realised risk of the chance constraints against α, on true positions",
+        formatter_class=fmt,
+    )
+    ca.add_argument("--env", required=True, help="environment id, e.g. RaltperLane-v0")
+    ca.add_argument("--alpha", required=True, help="comma-separated α values, e.g. 0.01,0.1")
+    ca.add_argument("--episodes", type=int, default=20, help="seeds per combination")
+    ca.add_argument("--seed", type=int, default=0, help="first seed")
+    ca.add_argument("--tracker", default="kf", help="comma-separated trackers: kf,ekf,ukf,imm")
+    ca.add_argument(
+        "--risk-bound", default="ellipse,halfspace", help="comma-separated: ellipse,halfspace"
+    )
+    ca.add_argument(
+        "--risk-budget", type=float, default=None, help="β: also report episodes against it"
+    )
+    ca.add_argument("--env-config", default=None, help="env config as JSON or @file.json")
+    ca.add_argument("--policy-config", default=None, help="RaltperConfig fields as JSON/@file")
+    ca.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    ca.add_argument(
+        "--backend",
+        choices=("serial", "process", "ray"),
+        default=None,
+        help="executor (default: process with several workers, else serial)",
+    )
+    ca.add_argument("--address", default=None, help="Ray cluster to attach to (--backend ray)")
+    ca.add_argument("--out", default=None, help="folder for calibration.json, reliability.png")
+    ca.add_argument("--no-plots", action="store_true", help="write no PNG plot")
+    ca.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
+
     tr = sub.add_parser("train", help="train an SB3 agent (extra [rl])", formatter_class=fmt)
     tr.add_argument("--algo", choices=("ppo", "sac"), required=True, help="algorithm")
     tr.add_argument("--env", required=True, help="environment id")
@@ -368,6 +398,46 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _calibrate(args: argparse.Namespace) -> int:
+    _check_env_id(args.env)
+    from raltper_eval.calibrate import calibrate
+    from raltper_eval.evaluate import parse_alphas
+    from raltper_eval.progress import Progress
+    from raltper_eval.tables import print_calibration
+
+    alphas = parse_alphas(args.alpha) or []
+    listed = {
+        k: [v.strip() for v in str(getattr(args, k)).split(",") if v.strip()]
+        for k in ("tracker", "risk_bound")
+    }
+    if args.out is not None:
+        out = Path(args.out)
+        if out.exists() and (not out.is_dir() or any(out.iterdir())):
+            raise UsageError(f"--out {out} is not an empty folder; choose a new one")
+    with Progress(f"calibrate {args.env}", 0, enabled=not args.no_progress) as bar:
+        result = calibrate(
+            args.env,
+            alphas,
+            args.episodes,
+            args.seed,
+            trackers=listed["tracker"],
+            risk_bounds=listed["risk_bound"],
+            risk_budget=args.risk_budget,
+            env_config=_json_arg(args.env_config, "--env-config"),
+            policy_config=_json_arg(args.policy_config, "--policy-config"),
+            workers=args.workers,
+            backend=args.backend,
+            address=args.address,
+            out=args.out,
+            plots=not args.no_plots,
+            callback=bar,
+        )
+    print_calibration(result)
+    if result.files:
+        print(f"wrote {', '.join(str(f) for f in result.files)}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``raltper`` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -388,6 +458,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _demo(args)
         if args.command == "envs":
             return _envs(args)
+        if args.command == "calibrate":
+            return _calibrate(args)
         return _bench(args)
     except (
         UsageError,

@@ -21,7 +21,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from pathlib import Path
 from typing import Any
 
-from raltper_eval.rollout import EpisodeTask, error_row, run_task
+from raltper_eval.rollout import error_row, run_task
 
 __all__ = [
     "BACKENDS",
@@ -59,11 +59,6 @@ def _init_worker() -> None:
     os.environ.setdefault("MPLBACKEND", "Agg")
 
 
-def _serial(tasks: Sequence[EpisodeTask], fn: Callable[[EpisodeTask], dict[str, Any]]) -> Iterator:
-    for task in tasks:
-        yield fn(task)
-
-
 def _mp_context() -> Any:
     """``fork`` on Linux (workers inherit the imports and the built NLPs; scripts need no
     ``if __name__ == "__main__"`` guard), else the platform's default start method."""
@@ -72,8 +67,12 @@ def _mp_context() -> Any:
     return multiprocessing.get_context()
 
 
+TaskFn = Callable[[Any], dict[str, Any]]
+ErrorFn = Callable[[Any, BaseException], dict[str, Any]]
+
+
 def _process(
-    tasks: Sequence[EpisodeTask], workers: int, fn: Callable[[EpisodeTask], dict[str, Any]]
+    tasks: Sequence[Any], workers: int, fn: TaskFn, on_error: ErrorFn
 ) -> Iterator[dict[str, Any]]:
     """Start the pool and submit the first window now (the pool forks all its workers at the
     first submit, before any thread of the caller's progress display could start); the
@@ -82,7 +81,7 @@ def _process(
     ex = ProcessPoolExecutor(max_workers=n, mp_context=_mp_context(), initializer=_init_worker)
     queue = iter(tasks)
     window = max_in_flight(n)
-    futures: dict[Future[dict[str, Any]], EpisodeTask] = {}
+    futures: dict[Future[dict[str, Any]], Any] = {}
 
     def submit(count: int) -> None:
         for task in queue:
@@ -106,7 +105,7 @@ def _process(
                     try:
                         yield fut.result()
                     except Exception as err:  # a worker died (BrokenProcessPool, pickling, ...)
-                        yield error_row(task, err)
+                        yield on_error(task, err)
                 submit(window - len(futures))
         finally:
             ex.shutdown(wait=False, cancel_futures=True)
@@ -157,17 +156,14 @@ def connect_ray(address: str | None, workers: int) -> tuple[Any, bool]:
 
 
 def _ray(
-    tasks: Sequence[EpisodeTask],
-    workers: int,
-    address: str | None,
-    fn: Callable[[EpisodeTask], dict[str, Any]],
+    tasks: Sequence[Any], workers: int, address: str | None, fn: TaskFn, on_error: ErrorFn
 ) -> Iterator[dict[str, Any]]:
     ray, started = connect_ray(address, workers)
     cpus = float(ray.cluster_resources().get("CPU", workers))
     window = max_in_flight(cpus)
     remote = ray.remote(num_cpus=1)(fn)
     queue = iter(tasks)
-    pending: dict[Any, EpisodeTask] = {}
+    pending: dict[Any, Any] = {}
 
     def submit(count: int) -> None:
         for task in queue:
@@ -186,7 +182,7 @@ def _ray(
                 try:
                     row = ray.get(ref)
                 except Exception as err:  # the worker died
-                    row = error_row(task, err)
+                    row = on_error(task, err)
                 submit(window - len(pending))
                 yield row
         finally:
@@ -200,24 +196,28 @@ def _ray(
 
 
 def run_tasks(
-    tasks: Sequence[EpisodeTask],
+    tasks: Sequence[Any],
     backend: str = "serial",
     workers: int | None = None,
     *,
     address: str | None = None,
-    fn: Callable[[EpisodeTask], dict[str, Any]] | None = None,
+    fn: TaskFn | None = None,
+    on_error: ErrorFn | None = None,
 ) -> Iterator[dict[str, Any]]:
     """Run ``fn`` (default :func:`~raltper_eval.rollout.run_task`) for every task; yields rows
-    as episodes finish. ``address`` is the Ray cluster to attach to (``ray`` only)."""
+    as episodes finish. ``address`` is the Ray cluster to attach to (``ray`` only);
+    ``on_error(task, err)`` is the row of a task whose worker died (default
+    :func:`~raltper_eval.rollout.error_row`, for :class:`EpisodeTask`)."""
     n = check_workers(workers)
     task_fn = fn or run_task
+    error_fn = on_error or error_row
     if backend == "serial":
-        return _serial(tasks, task_fn)
+        return (task_fn(task) for task in tasks)
     if backend == "process":
-        return _process(tasks, n, task_fn)
+        return _process(tasks, n, task_fn, error_fn)
     if backend == "ray":
         require_ray()  # fail here, before the first row, with the install hint
-        return _ray(tasks, n, address, task_fn)
+        return _ray(tasks, n, address, task_fn, error_fn)
     raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
 
 

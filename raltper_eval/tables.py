@@ -11,7 +11,15 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["console", "print_summary", "print_sweep", "summary_tables", "sweep_table"]
+__all__ = [
+    "calibration_table",
+    "console",
+    "print_calibration",
+    "print_summary",
+    "print_sweep",
+    "summary_tables",
+    "sweep_table",
+]
 
 #: width of the console when stdout is not a terminal (logs, CI)
 LOG_WIDTH = 100
@@ -139,3 +147,33 @@ def sweep_table(sweep: Mapping[str, Any]) -> Any:
 def print_sweep(sweep: Mapping[str, Any], *, out: Any = None) -> None:
     """Print :func:`sweep_table`."""
     (out or console()).print(sweep_table(sweep))
+
+
+def _freq(f: Mapping[str, Any], digits: int = 4) -> str:
+    lo, hi = f["ci95"]
+    return f"{_fmt(f['rate'], digits)} [{_fmt(lo, digits)}–{_fmt(hi, digits)}]"
+
+
+def calibration_table(result: Any) -> Any:
+    """The calibration of :func:`raltper_eval.calibrate.calibrate` as a rich table."""
+    from rich.table import Table
+
+    table = Table(title=f"{result.env_id}: realised risk per chance constraint (95% CI)")
+    for col in ("α", "tracker", "bound", "plans", "every constraint", "binding", "episodes hit"):
+        table.add_column(col, justify="left" if col in ("tracker", "bound") else "right")
+    for c in result.combos:
+        table.add_row(
+            f"{c['alpha']:g}",
+            c["tracker"],
+            c["risk_bound"],
+            str(c["plans"]),
+            _freq(c["event"]),
+            _freq(c["active_event"]),
+            _freq(c["episode_collision"], 2),
+        )
+    return table
+
+
+def print_calibration(result: Any, *, out: Any = None) -> None:
+    """Print :func:`calibration_table` (once)."""
+    (out or console()).print(calibration_table(result))

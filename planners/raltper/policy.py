@@ -115,6 +115,11 @@ class RaltperPolicy(PerEnvPolicy):
         return self._resolved.model
 
     @property
+    def planners(self) -> tuple[RaltperPlanner | None, ...]:
+        """The planner of each env index (None before its first ``predict``)."""
+        return tuple(self._planners)
+
+    @property
     def preset(self) -> str:
         """The name of the env preset the configuration was resolved from."""
         return self._resolved.preset

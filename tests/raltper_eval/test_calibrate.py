@@ -1,0 +1,78 @@
+"""raltper calibrate: the event counting, the interval maths, a short run end to end."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+from raltper_eval.calibrate import _count, calibrate, frequency
+from raltper_eval.cli import main
+from raltper_gym.geometry import Polygon
+
+
+@pytest.mark.parametrize(("k", "n"), [(0, 10), (3, 10), (10, 10), (7, 1000), (1, 3)])
+def test_clopper_pearson_matches_scipy_exact_binomial(k: int, n: int) -> None:
+    f = frequency(k, n)
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
+    assert f["rate"] == pytest.approx(k / n)
+    assert f["ci95"] == pytest.approx([ci.low, ci.high], abs=1e-9)
+    assert frequency(0, 0)["ci95"] == [0.0, 1.0]
+
+
+def test_events_are_counted_on_the_true_positions() -> None:
+    """One plan of two steps, one walker: step 1's true centre is 0.2 m from the footprint
+    (< d_min = 0.35: an event), step 2's is 2 m away; the true centre of step 2 lies outside
+    the κ-ellipse."""
+    body = Polygon.rectangle(3.0, 2.0)
+    plan = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    diag = {
+        "plan": plan,
+        "kappa": 1.0,
+        "predictions": {
+            "means": np.array([[[1.7, 0.0], [2.0, 0.0]]]),
+            "covs": np.tile(0.01 * np.eye(2), (1, 2, 1, 1)),
+        },
+        "obstacle_slots": np.array([0]),
+        "d_min": np.array([0.35]),
+    }
+    truth = [np.array([[1.7, 0.0]]), np.array([[3.5, 0.0]])]
+    c = _count([diag], truth, body)
+    assert (c["plans"], c["trials"], c["events"], c["outside"]) == (1, 2, 1, 1)
+    # the first step's constraint binds (its κ-ellipse is 0.1 m from the body: < d_min)
+    assert c["active_trials"] >= 1 and c["active_events"] == 1
+    # a plan past the end of the episode counts only the steps that happened
+    assert _count([diag], truth[:1], body)["trials"] == 1
+
+
+def test_a_short_calibration_run_writes_its_record(tmp_path: Path) -> None:
+    result = calibrate(
+        "RaltperLane-v0",
+        [0.1],
+        1,
+        seed=0,
+        risk_bounds=("halfspace",),
+        env_config={"goal_distance": 8.0, "max_steps": 60},
+        workers=1,
+        out=tmp_path,
+    )
+    (combo,) = result.combos
+    assert combo["episodes"] == 1 and combo["errors"] == 0 and combo["plans"] > 0
+    assert combo["event"]["trials"] > 0 and 0.0 <= combo["event"]["rate"] <= 1.0
+    data = json.loads((tmp_path / "calibration.json").read_text())
+    assert data["combos"][0]["risk_bound"] == "halfspace" and len(data["episodes"]) == 1
+    assert (tmp_path / "reliability.png").stat().st_size > 0
+
+
+def test_bad_input_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    for argv in (
+        ["calibrate", "--env", "RaltperLane-v0", "--alpha", "1.5", "--episodes", "1"],
+        ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.1", "--tracker", "nope"],
+        ["calibrate", "--env", "Nope-v0", "--alpha", "0.1"],
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "error" in err[0]
