@@ -104,8 +104,8 @@ class LayeredConfig:
         unknown = sorted(str(k) for k in data if k not in fields)
         if unknown:
             raise ValueError(
-                f"unknown {where} setting(s) {', '.join(map(repr, unknown))}; valid: "
-                f"{', '.join(sorted(fields))}"
+                f"unknown {where} setting(s) {', '.join(map(repr, unknown))}; valid "
+                f"{cls.__name__} fields: {', '.join(sorted(fields))}"
             )
         kwargs: dict[str, Any] = {}
         hints = _hints(cls)
@@ -158,8 +158,8 @@ def _nested_from_dict(cls: type, data: Mapping[str, Any], where: str) -> Any:
     unknown = sorted(str(k) for k in data if k not in names)
     if unknown:
         raise ValueError(
-            f"unknown {where} setting(s) {', '.join(map(repr, unknown))}; valid: "
-            f"{', '.join(sorted(names))}"
+            f"unknown {where} setting(s) {', '.join(map(repr, unknown))}; valid "
+            f"{cls.__name__} fields: {', '.join(sorted(names))}"
         )
     return cls(**data)
 

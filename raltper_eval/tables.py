@@ -48,6 +48,18 @@ def _rate(s: Mapping[str, Any], key: str) -> str:
     return f"{_fmt(s[key])} [{_fmt(lo)}–{_fmt(hi)}]"
 
 
+def _ms(x: Any) -> str:
+    """A time in ms, compact: one decimal below 10 ms, whole milliseconds above (so that a
+    slow machine's larger numbers do not widen the table)."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return "-"
+    if not math.isfinite(v):
+        return "-"
+    return f"{v:.1f}" if abs(v) < 10 else f"{v:.0f}"
+
+
 def _int(s: Mapping[str, Any], key: str) -> str:
     v = s.get(key)
     return "-" if v is None else str(int(v))
@@ -59,7 +71,7 @@ def _table(title: str, columns: tuple[str, ...]) -> Any:
 
     table = Table(title=title, box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
     for i, col in enumerate(columns):
-        table.add_column(col, justify="left" if i == 0 else "right", no_wrap=i > 0)
+        table.add_column(col, justify="left" if i == 0 else "right", no_wrap=True)
     return table
 
 
@@ -100,9 +112,9 @@ def summary_tables(summary: Mapping[str, Any], title: str = "") -> list[Any]:
         )
         compute.add_row(
             name,
-            f"{_fmt(s['solve_ms_p50'], 1)}/{_fmt(s['solve_ms_p95'], 1)}" if solver else "-",
-            "/".join(_fmt(s.get(f"compute_ms_{q}"), 1) for q in ("p50", "p95", "p99")),
-            _fmt(s.get("compute_ms_max"), 1),
+            f"{_ms(s['solve_ms_p50'])}/{_ms(s['solve_ms_p95'])}" if solver else "-",
+            "/".join(_ms(s.get(f"compute_ms_{q}")) for q in ("p50", "p95", "p99")),
+            _ms(s.get("compute_ms_max")),
             str(s["solver_failures"]) if solver else "-",
             str(s["fallbacks"]) if solver else "-",
             _int(s, "deadline_misses") if summary.get("realtime") else "-",

@@ -54,7 +54,7 @@ def resolve(
     if policy_defaults:
         config = RaltperConfig.from_dict(dict(policy_defaults)).layered_on(config)
     if user is not None:
-        mine = RaltperConfig.from_dict(user, where="policy config")
+        mine = RaltperConfig.from_dict(user, where="policy")
         for name, value in (defining or {}).items():
             if name in mine.explicit_fields and getattr(mine, name) != value:
                 raise ValueError(

@@ -55,7 +55,7 @@ def test_from_dict_and_overrides_round_trip() -> None:
     assert cfg.overrides() == {"x": 0.5, "inner": {"a": 3}}
     assert Outer.from_dict(cfg.overrides()) == cfg
     assert Outer.from_dict(cfg) is cfg
-    with pytest.raises(ValueError, match=r"unknown Outer.inner setting\(s\) 'c'; valid: a, b"):
+    with pytest.raises(ValueError, match=r"unknown Outer.inner setting\(s\) 'c'; valid Inner fields: a, b"):
         Outer.from_dict({"inner": {"c": 1}})
 
 

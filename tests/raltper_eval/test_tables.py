@@ -24,3 +24,26 @@ def test_tables_fit_100_columns_without_wrapping_a_row() -> None:
     for label in labels:  # one line per policy and table: no cell was wrapped
         assert sum(line.lstrip().startswith(label + " ") for line in lines) == 3, label
     assert "0.00 [0.00–0.97]" in text  # a rate with its interval on one line
+
+
+def test_slow_machine_numbers_do_not_widen_the_tables() -> None:
+    """Compute times of a loaded machine (thousands of ms) keep every row on one line."""
+    from raltper_eval.summary import summarize
+
+    res = evaluate(
+        "RaltperLane-v0", ["raltper-halfspace"], episodes=1, backend="serial",
+        alpha_values=[0.05], env_config={"max_steps": 3}, plots=False,
+    )  # fmt: skip
+    summary = dict(res.summary)
+    policies = summarize(res.rows)
+    for s in policies.values():
+        for key in ("solve_ms_p50", "solve_ms_p95", "compute_ms_p50", "compute_ms_p95"):
+            s[key] = 12345.678
+        s["compute_ms_p99"] = s["compute_ms_max"] = 98765.4
+    summary["policies"] = policies
+    console = Console(width=100, record=True, color_system=None)
+    print_summary(summary, out=console, title="RaltperLane-v0")
+    lines = console.export_text().splitlines()
+    assert max(len(line) for line in lines) <= 100
+    for label in policies:
+        assert sum(line.lstrip().startswith(label + " ") for line in lines) == 3, label

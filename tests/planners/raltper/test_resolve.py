@@ -102,7 +102,7 @@ def test_a_user_setting_against_a_defining_field_is_refused() -> None:
     env = gym.make("RaltperLane-v0")
     with pytest.raises(ValueError, match="footprint"):
         make_policy("disk", env, config={"footprint": "polygon"})
-    with pytest.raises(ValueError, match="unknown policy config setting"):
+    with pytest.raises(ValueError, match="unknown policy setting"):
         make_policy("raltper", env, config={"horizn": 20})
 
 
