@@ -492,8 +492,9 @@ class RaltperPlanner:
             self._stored = first
             return model.clip_control(res.controls[0]), res.states, res.controls, "plan"
         # nothing verified and no feasible plan: of braking, the kept contingency and the soft
-        # NLP's plan, run the one that stays clear of every risk region longest over the
-        # horizon (then the one with the largest worst margin); ties go to braking
+        # NLP's plan, run the one that stays in the drivable area and clear of the static
+        # obstacles longest, then clear of every risk region longest over the horizon, then
+        # the one with the largest worst margin; ties go to braking
         self.stats["fallbacks"] += 1
         options = [("brake", *continuation(model, x0, nothing, self.N, dt))]
         if stored is not None and len(stored.controls):
@@ -511,11 +512,14 @@ class RaltperPlanner:
             self._stored = Contingency(kind, states, controls[1:], False)
         return model.clip_control(controls[0]), np.vstack([x0, states]), controls, decision
 
-    def _score(self, states: np.ndarray, obstacles: CycleObstacles) -> tuple[float, float]:
-        """``(first violated step, worst margin)`` of ``states`` (steps 1…; larger is safer)."""
+    def _score(self, states: np.ndarray, obstacles: CycleObstacles) -> tuple[float, ...]:
+        """``(first step off the drivable area or into a static obstacle, first step into a
+        risk region, worst margin)`` of ``states`` (steps 1…; larger is safer): a certain
+        failure ranks below any probabilistic one."""
         check = self.safety.check(states, obstacles)
+        hard = math.inf if check.first_hard_violation is None else float(check.first_hard_violation)
         first = math.inf if check.first_violation is None else float(check.first_violation)
-        return first, check.worst_margin
+        return hard, first, check.worst_margin
 
     def _info(
         self,

@@ -43,11 +43,16 @@ _FAR = 1.0  # m: a pair whose bounding circles leave this margin gets no exact d
 @dataclass(frozen=True)
 class CheckResult:
     """The outcome of :meth:`SafetyCheck.check`: whether every step passed, and the first
-    step that did not (1-based, as plan steps), with the worst margin seen (m, < 0 fails)."""
+    step that did not (1-based, as plan steps), with the worst margin seen (m, < 0 fails).
+
+    ``first_hard_violation`` is the first step that leaves the drivable area or comes closer
+    than ``static_margin`` to a static obstacle (certain failures, unlike the probabilistic
+    risk regions of the dynamic obstacles)."""
 
     ok: bool
     first_violation: int | None
     worst_margin: float
+    first_hard_violation: int | None = None
 
 
 class SafetyCheck:
@@ -107,6 +112,7 @@ class SafetyCheck:
                 else [s for s in obstacles.slots if s is not None]
             )
         radii = [_car_radius(slot) if isinstance(slot, PolygonSlot) else 0.0 for slot in dynamic]
+        hard: int | None = None
         for k, x in enumerate(np.asarray(states, dtype=float)):
             ego, corners, inner = self._body(x[:3])
             margins = [float(np.min(area.b - inner - corners @ area.A.T))]
@@ -116,6 +122,8 @@ class SafetyCheck:
                     margins.append(lower - self.static_margin)  # a lower bound, far from 0
                 else:
                     margins.append(distance(ego, shape) - self.static_margin)
+            if hard is None and min(margins) < -_TOL:
+                hard = k + 1
             margins += [
                 _dynamic_margin(ego, slot, k, x, self._reach, radius)
                 for slot, radius in zip(dynamic, radii, strict=True)
@@ -126,7 +134,7 @@ class SafetyCheck:
                 first = k + 1
                 if stop_early:
                     break
-        return CheckResult(first is None, first, float(worst))
+        return CheckResult(first is None, first, float(worst), hard)
 
 
 def _circle(shape: Shape) -> tuple[np.ndarray, float]:

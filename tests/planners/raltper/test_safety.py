@@ -35,6 +35,7 @@ def test_exact_check_reports_the_first_violating_step() -> None:
     states[3, 1] = 1.2  # step 4 puts the 2 m wide ego over the lane edge
     result = check.check(states, None)
     assert not result.ok and result.first_violation == 4 and result.worst_margin < 0
+    assert result.first_hard_violation == 4  # the lane edge: a certain failure
 
 
 def test_watchdog_counts_a_stall_without_progress() -> None:
