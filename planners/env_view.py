@@ -72,15 +72,18 @@ class EnvView(ABC):
     def set_overlays(self, overlays: Sequence[Overlay | None]) -> None:
         """Draw ``overlays[i]`` on env ``i`` (``None``: leave that env as it is)."""
 
-    @property
-    @abstractmethod
-    def single_observation_space(self) -> gym.spaces.Space[Any]:
-        """The observation space of one env (unbatched)."""
+    #: the attributes of ``env`` that hold one env's observation and action spaces
+    _space_attrs: tuple[str, str] = ("observation_space", "action_space")
 
     @property
-    @abstractmethod
+    def single_observation_space(self) -> gym.spaces.Space[Any]:
+        """The observation space of one env (unbatched)."""
+        return getattr(self.env, self._space_attrs[0])  # type: ignore[no-any-return]
+
+    @property
     def single_action_space(self) -> gym.spaces.Space[Any]:
         """The action space of one env (unbatched)."""
+        return getattr(self.env, self._space_attrs[1])  # type: ignore[no-any-return]
 
     @property
     @abstractmethod
@@ -158,14 +161,6 @@ class _SingleEnv(EnvView):
             self._base.set_render_overlay(o.plan, o.ellipses, o.label)
 
     @property
-    def single_observation_space(self) -> gym.spaces.Space[Any]:
-        return self.env.observation_space  # type: ignore[no-any-return]
-
-    @property
-    def single_action_space(self) -> gym.spaces.Space[Any]:
-        return self.env.action_space  # type: ignore[no-any-return]
-
-    @property
     def _spec(self) -> Any:
         return getattr(self.env, "spec", None)
 
@@ -176,6 +171,7 @@ class _GymVector(EnvView):
 
     num_envs = property(lambda self: int(self.env.num_envs))  # type: ignore[assignment]
     is_vector = property(lambda self: True)  # type: ignore[assignment]
+    _space_attrs = ("single_observation_space", "single_action_space")
 
     def _get(self, name: str, index: int = 0) -> Any:
         return self.env.get_attr(name)[index]
@@ -192,14 +188,6 @@ class _GymVector(EnvView):
             return
         # `call` would draw one plan on every env: set each env's own (None clears it)
         self.env.set_attr("render_overlay", [_plain(o) for o in overlays])
-
-    @property
-    def single_observation_space(self) -> gym.spaces.Space[Any]:
-        return self.env.single_observation_space  # type: ignore[no-any-return]
-
-    @property
-    def single_action_space(self) -> gym.spaces.Space[Any]:
-        return self.env.single_action_space  # type: ignore[no-any-return]
 
     @property
     def _spec(self) -> Any:
@@ -234,14 +222,6 @@ class _SB3Vec(EnvView):
         for i, o in enumerate(overlays):
             if o is not None:
                 self.env.env_method("set_render_overlay", o.plan, o.ellipses, o.label, indices=[i])
-
-    @property
-    def single_observation_space(self) -> gym.spaces.Space[Any]:
-        return self.env.observation_space  # type: ignore[no-any-return]
-
-    @property
-    def single_action_space(self) -> gym.spaces.Space[Any]:
-        return self.env.action_space  # type: ignore[no-any-return]
 
     @property
     def _spec(self) -> Any:

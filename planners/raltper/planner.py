@@ -285,7 +285,7 @@ class RaltperPlanner:
             self.stats["stalls"] += 1
             self._seed_from_path = True
             self.reference.path = None
-        info = self._info(res, obstacles, plan, controls, decision, stalled)
+        info = self._info(res, obstacles, plan, controls, decision, stalled=stalled)
         info["intervened"] = proposal is not None
         self._t += self.dt
         self.last_info = info
@@ -308,30 +308,8 @@ class RaltperPlanner:
         self._prev = None  # the next solve starts from the path, not from a plan not followed
         self._seed_from_path = True
         plan = np.vstack([x0, after.states])
-        info: dict[str, Any] = {
-            "status": "proposal",
-            "solver_status": "not_solved",
-            "success": True,
-            "slack": 0.0,
-            "fallback": False,
-            "fallback_kind": None,
-            "decision": "proposal",
-            "intervened": False,
-            "iterations": 0,
-            "solve_ms": 0.0,
-            "cap_hit": False,
-            "plan": plan,
-            "controls": np.vstack([proposal[None], after.controls]),
-            "predictions": {"means": obstacles.means, "covs": obstacles.covs},
-            "kappa": obstacles.kappa,
-            "alpha_step": obstacles.step_alpha,
-            "d_min": obstacles.d_min,
-            "obstacle_slots": obstacles.slot_ids,
-            "dropouts": obstacles.dropouts,
-            "stalled": False,
-            "risk_ellipses": obstacles.risk_ellipses(),
-            "contingency": self._contingency_info(obstacles),
-        }
+        controls = np.vstack([proposal[None], after.controls])
+        info = self._info(None, obstacles, plan, controls, "proposal")
         self._t += self.dt
         self.last_info = info
         return proposal, info
@@ -523,25 +501,31 @@ class RaltperPlanner:
 
     def _info(
         self,
-        res: PlanResult,
+        res: PlanResult | None,
         obstacles: CycleObstacles,
         plan: np.ndarray,
         controls: np.ndarray,
         decision: str,
-        stalled: bool,
+        *,
+        stalled: bool = False,
+        solver_status: str | None = None,
+        ellipses: bool = True,
     ) -> dict[str, Any]:
-        fallback = decision != "plan"
+        """The step's diagnostics (``last_info``); ``res`` None when no NLP was solved."""
+        fallback = decision not in ("plan", "proposal")
+        status = solver_status or ("not_solved" if res is None else res.status)
         return {
-            "status": "fallback" if fallback else res.status,
-            "solver_status": res.status,
-            "success": decision == "plan",
-            "slack": float(res.slack),
+            "status": "fallback" if fallback else ("proposal" if res is None else status),
+            "solver_status": status,
+            "success": not fallback,
+            "slack": math.nan if res is None else float(res.slack),
             "fallback": fallback,
             "fallback_kind": decision if fallback else None,
             "decision": decision,
-            "iterations": res.iterations,
-            "solve_ms": res.solve_ms,
-            "cap_hit": bool(res.cap_hit),
+            "intervened": False,
+            "iterations": 0 if res is None else res.iterations,
+            "solve_ms": 0.0 if res is None else res.solve_ms,
+            "cap_hit": res is not None and bool(res.cap_hit),
             "plan": plan,
             "controls": controls,
             "predictions": {"means": obstacles.means, "covs": obstacles.covs},
@@ -551,7 +535,7 @@ class RaltperPlanner:
             "obstacle_slots": obstacles.slot_ids,
             "dropouts": obstacles.dropouts,
             "stalled": stalled,
-            "risk_ellipses": obstacles.risk_ellipses(),
+            "risk_ellipses": obstacles.risk_ellipses() if ellipses else [],
             "contingency": self._contingency_info(obstacles),
         }
 
@@ -582,29 +566,17 @@ class RaltperPlanner:
         """Brake without solving: the scenario admits no plan for this footprint."""
         self.stats["fallbacks"] += 1
         u = self.model.stopping_control(x0, self.dt)
-        info: dict[str, Any] = {
-            "status": "fallback",
-            "solver_status": "infeasible_footprint",
-            "success": False,
-            "slack": math.nan,
-            "fallback": True,
-            "fallback_kind": "brake",
-            "decision": "brake",
-            "iterations": 0,
-            "solve_ms": 0.0,
-            "cap_hit": False,
-            "plan": np.array([x0, self.model.step(x0, u, self.dt)]),
-            "controls": u[None],
-            "predictions": {"means": obstacles.means, "covs": obstacles.covs},
-            "kappa": obstacles.kappa,
-            "alpha_step": obstacles.step_alpha,
-            "d_min": obstacles.d_min,
-            "obstacle_slots": obstacles.slot_ids,
-            "dropouts": obstacles.dropouts,
-            "stalled": False,
-            "risk_ellipses": [],
-            "message": self.infeasible,
-        }
+        plan = np.array([x0, self.model.step(x0, u, self.dt)])
+        info = self._info(
+            None,
+            obstacles,
+            plan,
+            u[None],
+            "brake",
+            solver_status="infeasible_footprint",
+            ellipses=False,
+        )
+        info["message"] = self.infeasible
         self._t += self.dt
         self.last_info = info
         return u, info
