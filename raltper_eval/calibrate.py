@@ -75,10 +75,6 @@ class CalibrationTask:
     policy_config: Mapping[str, Any] | None = None
     risk_budget: float | None = None
 
-    @property
-    def key(self) -> tuple[float, str, str]:
-        return (self.alpha, self.tracker, self.risk_bound)
-
 
 def _settings(task: CalibrationTask) -> dict[str, Any]:
     cfg = dict(task.policy_config or {})

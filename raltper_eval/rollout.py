@@ -60,7 +60,20 @@ RISK_POLICIES = tuple(
 #: the planner's counts reported as columns beside solves / failures / fallbacks / stalls /
 #: replans / cap_hits (``policy.stats()``; 0 for policies that do not count them)
 PLANNER_COUNTS = ("waits", "contingencies", "unverified", "interventions", "dropouts")
-#: columns of ``episodes.csv``, in order
+#: columns that measure time on the machine: they differ between runs of the same seeds.
+#: ``solve_ms_*``: the solver's own time per solve (``last_info["solve_ms"]``, MPC policies);
+#: ``compute_ms_*``: wall time of each ``predict`` call, any policy; ``wall_s``: the episode.
+TIMING_COLUMNS = (
+    "solve_ms_p50",
+    "solve_ms_p95",
+    "solve_ms_max",
+    "compute_ms_p50",
+    "compute_ms_p95",
+    "compute_ms_p99",
+    "compute_ms_max",
+    "wall_s",
+)
+#: columns of ``episodes.csv``, in order (the timing columns last)
 CSV_COLUMNS = (
     "env",
     "policy",
@@ -108,27 +121,7 @@ CSV_COLUMNS = (
     "policy_calls",
     "busy_steps",
     "deadline_misses",
-    "solve_ms_p50",
-    "solve_ms_p95",
-    "solve_ms_max",
-    "compute_ms_p50",
-    "compute_ms_p95",
-    "compute_ms_p99",
-    "compute_ms_max",
-    "wall_s",
-)
-#: columns that measure time on the machine: they differ between runs of the same seeds.
-#: ``solve_ms_*``: the solver's own time per solve (``last_info["solve_ms"]``, MPC policies);
-#: ``compute_ms_*``: wall time of each ``predict`` call, any policy; ``wall_s``: the episode.
-TIMING_COLUMNS = (
-    "solve_ms_p50",
-    "solve_ms_p95",
-    "solve_ms_max",
-    "compute_ms_p50",
-    "compute_ms_p95",
-    "compute_ms_p99",
-    "compute_ms_max",
-    "wall_s",
+    *TIMING_COLUMNS,
 )
 #: columns read back as text, booleans and integers (:func:`raltper_eval.records.read_episodes`)
 TEXT_COLUMNS: tuple[str, ...] = ("env", "policy", "policy_name", "world", "status", "error")
