@@ -33,6 +33,7 @@ FIGURES = {
     "02_open_area.ipynb": ("fig6_7_open_area.png",),
     "03_single_lane.ipynb": ("fig8_single_lane.png", "fig9_distance.png"),
     "04_rl_vs_mpc.ipynb": ("rl_vs_mpc.png", "alpha_sweep.png"),
+    "05_risk_under_stress.ipynb": ("reliability.png", "stress_suite.png"),
 }
 CELL_TIMEOUT_S = 600
 MIN_PIXEL_STD = 10.0  # grey levels (0-255): a blank or single-colour image is far below
