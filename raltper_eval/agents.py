@@ -1,52 +1,116 @@
-"""Evaluation records of trained RL agents: the metrics saved in the JSON beside a model.
+"""Records of trained RL agents: the evaluation and the learning curve saved beside a model.
 
-``raltper train`` trains with :func:`planners.rl.train` (which writes the model and its
-record: command, seed, versions) and then :func:`record_evaluation` adds deterministic
-rollouts on :data:`EVAL_SEEDS`, run through :func:`~raltper_eval.rollout.run_episode`: the
-same code path as ``raltper evaluate --policy algo:PATH``.
+``raltper train`` trains with :func:`planners.rl.train` (which writes the model, its record —
+command, seed, versions, hyperparameters, env config — and the Monitor logs), then
+:func:`record_evaluation` adds deterministic rollouts on seeds training never used
+(:data:`EVAL_SEEDS`, from 1000; training seeds its envs ``seed + i`` once), run through
+:func:`~raltper_eval.rollout.run_episode`: the same code path as ``raltper evaluate --policy
+algo:PATH``, so the env gets the agent's observation keys and the world is the one every
+other policy sees. :func:`learning_curve` bins the Monitor logs and :func:`plot_learning_curve`
+draws them (``<model>.png``).
 """
 
 from __future__ import annotations
 
+import csv
 import json
-from collections.abc import Callable, Mapping
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from raltper_eval.rollout import run_episode
+from raltper_gym.metrics import clopper_pearson
 
-__all__ = ["EVAL_SEEDS", "evaluate_agent", "record_evaluation", "train_and_record"]
+__all__ = [
+    "EVAL_SEEDS",
+    "LearningCurve",
+    "eval_seeds",
+    "evaluate_agent",
+    "learning_curve",
+    "plot_learning_curve",
+    "record_evaluation",
+    "setting_label",
+    "train_and_record",
+]
 
+#: the first evaluation seed; training never resets with seeds this large
+FIRST_EVAL_SEED = 1000
 #: seeds of the evaluation recorded beside a trained model (never used for training)
-EVAL_SEEDS = tuple(range(1000, 1010))
+EVAL_SEEDS = tuple(range(FIRST_EVAL_SEED, FIRST_EVAL_SEED + 100))
+
+Callback = Callable[[int, int, Mapping[str, Any]], None]
+
+
+def eval_seeds(n: int) -> tuple[int, ...]:
+    """The first ``n`` evaluation seeds (1000, 1001, ...)."""
+    if int(n) < 1:
+        raise ValueError(f"the evaluation needs at least one seed, got {n}")
+    return tuple(range(FIRST_EVAL_SEED, FIRST_EVAL_SEED + int(n)))
+
+
+def setting_label(env_config: Mapping[str, Any] | None) -> str:
+    """The key of an evaluation setting in the record: ``layout=random``, ``default``."""
+    if not env_config:
+        return "default"
+    return ",".join(
+        f"{k}={json.dumps(v, sort_keys=True)}".replace('"', "")
+        for k, v in sorted(env_config.items())
+    )
 
 
 def evaluate_agent(
     algo: str,
     model_path: str | Path,
     env_id: str,
-    seeds: tuple[int, ...] = EVAL_SEEDS,
+    seeds: Sequence[int] = EVAL_SEEDS,
     *,
-    callback: Callable[[int, int, Mapping[str, Any]], None] | None = None,
+    env_config: Mapping[str, Any] | None = None,
+    callback: Callback | None = None,
+    name: str | None = None,
 ) -> dict[str, Any]:
-    """Deterministic rollouts of a saved agent on ``seeds``; the metrics recorded in its JSON.
+    """Deterministic rollouts of a saved agent on ``seeds`` of ``env_id`` (with
+    ``env_config``; the agent's observation keys are added by the rollout); the metrics
+    recorded in its JSON, rates with 95 % Clopper–Pearson intervals.
 
+    ``name`` is the policy name (default ``algo:model_path``; e.g. ``shielded:ppo:PATH``).
     ``callback(done, total, row)`` is called after each episode (a progress display).
     """
+    policy = name or f"{algo}:{model_path}"
     rows = []
     for s in seeds:
-        rows.append(run_episode(env_id, f"{algo}:{model_path}", s, keep_trajectory=False))
+        rows.append(run_episode(env_id, policy, s, env_config, keep_trajectory=False))
         if callback is not None:
             callback(len(rows), len(seeds), rows[-1])
-    keys = ("success", "collision", "steps", "path_length_m", "min_clearance_m")
+    errors = [r["error"] for r in rows if r["status"] != "ok"]
+    if errors:
+        raise ValueError(f"{policy} raised in {len(errors)} episode(s), e.g. {errors[0]}")
+    keys = ("success", "collision", "steps", "path_length_m", "min_clearance_m", "cost")
+    n = len(rows)
+    k_success = sum(bool(r["success"]) for r in rows)
+    k_collision = sum(bool(r["collision"]) for r in rows)
+    worlds = {str(r["world"]) for r in rows}
     return {
-        "seeds": list(seeds),
-        "episodes": [{k: rows[i].get(k) for k in keys} for i in range(len(rows))],
-        "success_rate": float(np.mean([bool(r["success"]) for r in rows])),
-        "collision_rate": float(np.mean([bool(r["collision"]) for r in rows])),
+        "seeds": [int(s) for s in seeds],
+        "env_config": dict(env_config or {}),
+        "episodes": [{k: rows[i].get(k) for k in keys} for i in range(n)],
+        "success_rate": k_success / n,
+        "success_rate_ci95": list(clopper_pearson(k_success, n)),
+        "collision_rate": k_collision / n,
+        "collision_rate_ci95": list(clopper_pearson(k_collision, n)),
+        "mean_episode_cost": float(np.mean([float(r["cost"]) for r in rows])),
+        "mean_time_to_goal_s": _mean([r["time_to_goal_s"] for r in rows if r["success"]]),
+        "distinct_worlds": len(worlds),
     }
+
+
+def _mean(values: Sequence[Any]) -> float | None:
+    a = np.array([float(v) for v in values], dtype=float)
+    a = a[np.isfinite(a)]
+    return float(a.mean()) if a.size else None
 
 
 def record_evaluation(
@@ -54,14 +118,134 @@ def record_evaluation(
     env_id: str,
     algo: str,
     *,
-    callback: Callable[[int, int, Mapping[str, Any]], None] | None = None,
+    seeds: Sequence[int] = EVAL_SEEDS,
+    eval_env_configs: Sequence[Mapping[str, Any]] = (),
+    callback: Callback | None = None,
 ) -> dict[str, Any]:
-    """Evaluate a saved model on :data:`EVAL_SEEDS` and store the result in its JSON record."""
+    """Evaluate a saved model on ``seeds`` of the plain env (``evaluation``) and of each
+    extra setting (``evaluations[label]``) and store the results in its JSON record."""
     record_path = Path(model_path).with_suffix(".json")
     record = json.loads(record_path.read_text()) if record_path.exists() else {}
-    record["evaluation"] = evaluate_agent(algo, model_path, env_id, callback=callback)
+    total = len(seeds) * (1 + len(eval_env_configs))
+    done = [0]
+
+    def step(d: int, t: int, row: Mapping[str, Any]) -> None:
+        done[0] += 1
+        if callback is not None:
+            callback(done[0], total, row)
+
+    record["evaluation"] = evaluate_agent(algo, model_path, env_id, seeds, callback=step)
+    extra = {}
+    for cfg in eval_env_configs:
+        extra[setting_label(cfg)] = evaluate_agent(
+            algo, model_path, env_id, seeds, env_config=cfg, callback=step
+        )
+    if extra:
+        record["evaluations"] = extra
     record_path.write_text(json.dumps(record, indent=2, default=str))
     return dict(record)
+
+
+# ------------------------------------------------------------------------------ curves
+@dataclass
+class LearningCurve:
+    """Monitor episodes binned by training timesteps (one entry per bin)."""
+
+    timesteps: np.ndarray  #: end of each bin (env steps over all envs)
+    mean_return: np.ndarray
+    success_rate: np.ndarray
+    collision_rate: np.ndarray
+    episodes: np.ndarray  #: episodes that ended in each bin
+
+    def as_records(self) -> list[dict[str, float]]:
+        """JSON-friendly rows (for the model's record)."""
+        return [
+            {
+                "timesteps": int(t),
+                "mean_return": round(float(r), 3),
+                "success_rate": round(float(s), 3),
+                "collision_rate": round(float(c), 3),
+                "episodes": int(n),
+            }
+            for t, r, s, c, n in zip(
+                self.timesteps,
+                self.mean_return,
+                self.success_rate,
+                self.collision_rate,
+                self.episodes,
+                strict=True,
+            )
+        ]
+
+
+def _truthy(text: str) -> float:
+    return 1.0 if text.strip() in ("True", "true", "1", "1.0") else 0.0
+
+
+def learning_curve(monitor_dir: str | Path, bins: int = 40) -> LearningCurve:
+    """Bin the episodes of every ``*.monitor.csv`` in ``monitor_dir``, ordered by their end
+    time, by the cumulative env steps at their end."""
+    files = sorted(Path(monitor_dir).glob("*.monitor.csv"))
+    if not files:
+        raise FileNotFoundError(f"no *.monitor.csv files in {monitor_dir}")
+    rows: list[tuple[float, float, int, float, float]] = []
+    for f in files:
+        with f.open() as handle:
+            lines = [line for line in handle if not line.startswith("#")]
+        for r in csv.DictReader(lines):
+            rows.append(
+                (
+                    float(r["t"]),
+                    float(r["r"]),
+                    int(float(r["l"])),
+                    _truthy(r.get("is_success", "")),
+                    _truthy(r.get("collision", "")),
+                )
+            )
+    if not rows:
+        raise ValueError(f"the Monitor logs in {monitor_dir} hold no finished episode")
+    rows.sort(key=lambda x: x[0])
+    steps = np.cumsum([x[2] for x in rows])
+    edges = np.linspace(0, steps[-1], int(bins) + 1)
+    idx = np.clip(np.searchsorted(edges, steps, side="left") - 1, 0, int(bins) - 1)
+    out = {k: np.full(int(bins), math.nan) for k in ("r", "s", "c")}
+    count = np.zeros(int(bins), dtype=int)
+    arr = np.array([(x[1], x[3], x[4]) for x in rows])
+    for b in range(int(bins)):
+        m = idx == b
+        count[b] = int(m.sum())
+        if count[b]:
+            out["r"][b], out["s"][b], out["c"][b] = arr[m].mean(axis=0)
+    keep = count > 0
+    return LearningCurve(
+        edges[1:][keep], out["r"][keep], out["s"][keep], out["c"][keep], count[keep]
+    )
+
+
+def plot_learning_curve(curve: LearningCurve, path: str | Path, title: str) -> Path:
+    """Save the curve as a PNG: mean episode return, success and collision rates vs steps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6), layout="constrained")
+    a.plot(curve.timesteps, curve.mean_return, color="tab:blue")
+    a.set_xlabel("training env steps")
+    a.set_ylabel("mean episode return")
+    a.grid(alpha=0.3)
+    b.plot(curve.timesteps, curve.success_rate, color="tab:green", label="success")
+    b.plot(curve.timesteps, curve.collision_rate, color="tab:red", label="collision")
+    b.set_ylim(-0.03, 1.03)
+    b.set_xlabel("training env steps")
+    b.set_ylabel("rate over the bin's episodes")
+    b.grid(alpha=0.3)
+    b.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    path = Path(path)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def train_and_record(
@@ -72,14 +256,31 @@ def train_and_record(
     out: str | Path,
     *,
     evaluate: bool = True,
-    callback: Callable[[int, int, Mapping[str, Any]], None] | None = None,
+    seeds: Sequence[int] = EVAL_SEEDS,
+    eval_env_configs: Sequence[Mapping[str, Any]] = (),
+    callback: Callback | None = None,
     **train_kwargs: Any,
 ) -> Any:
-    """:func:`planners.rl.train`, then (``evaluate``) :func:`record_evaluation` of the model;
-    returns the ``TrainResult`` with the evaluated record."""
+    """:func:`planners.rl.train`, then the learning curve (``<model>.png`` and the record's
+    ``learning_curve``) and (``evaluate``) :func:`record_evaluation`; returns the
+    ``TrainResult`` with the final record and ``curve_path``."""
     from planners.rl import train
 
-    result = train(algo, env_id, timesteps, seed, out, **train_kwargs)  # type: ignore[arg-type]
+    result = train(algo, env_id, timesteps, seed, out, **train_kwargs)
+    curve = learning_curve(result.monitor_dir)
+    title = f"{algo} on {env_id}: {int(timesteps)} steps, seed {int(seed)}"
+    result.curve_path = plot_learning_curve(curve, result.model_path.with_suffix(".png"), title)
+    record = json.loads(result.record_path.read_text())
+    record["learning_curve"] = curve.as_records()
+    result.record_path.write_text(json.dumps(record, indent=2, default=str))
+    result.record = record
     if evaluate:
-        result.record = record_evaluation(result.model_path, env_id, algo, callback=callback)
+        result.record = record_evaluation(
+            result.model_path,
+            env_id,
+            algo,
+            seeds=seeds,
+            eval_env_configs=eval_env_configs,
+            callback=callback,
+        )
     return result

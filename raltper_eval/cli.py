@@ -43,8 +43,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 POLICY_HELP = (
-    "policy name: raltper, raltper-halfspace, disk, nominal, astar, random, ppo, sac "
-    "(the shipped model), ppo:PATH, sac:PATH; repeat for several"
+    "policy name: raltper, raltper-halfspace, disk, nominal, nominal-margin, astar, random, "
+    "ppo, sac, ppo-lag (the shipped model), ppo:PATH, sac:PATH, shielded:ppo, shielded:sac, "
+    "shielded:ppo:PATH (RALTPER as a safety filter); repeat for several"
 )
 
 
@@ -124,11 +125,37 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
 
     tr = sub.add_parser("train", help="train an SB3 agent (extra [rl])", formatter_class=fmt)
-    tr.add_argument("--algo", choices=("ppo", "sac"), required=True, help="algorithm")
+    tr.add_argument("--algo", choices=("ppo", "sac", "ppo-lag"), required=True, help="algorithm")
     tr.add_argument("--env", required=True, help="environment id")
     tr.add_argument("--timesteps", type=int, required=True, help="environment steps to train")
     tr.add_argument("--seed", type=int, default=0, help="training seed")
     tr.add_argument("--out", required=True, help="model path (.zip); a .json record goes beside")
+    tr.add_argument(
+        "--env-config",
+        default=None,
+        help="training env config as JSON or @file.json, or a JSON list of configs cycled over "
+        'the --n-envs envs (a mixture), e.g. \'{"observation": {"ranges": 32}}\'',
+    )
+    tr.add_argument(
+        "--policy",
+        choices=("MultiInputPolicy", "MlpPolicy"),
+        default="MultiInputPolicy",
+        help="SB3 policy: the Dict observation, or the flattened one",
+    )
+    tr.add_argument("--n-envs", type=int, default=8, help="envs in the training DummyVecEnv")
+    tr.add_argument(
+        "--hyperparams",
+        default=None,
+        help="hyperparameters overriding the defaults, as JSON or @file.json",
+    )
+    tr.add_argument(
+        "--eval-env-config",
+        action="append",
+        default=None,
+        help='an extra evaluation setting (env config JSON, e.g. \'{"layout": "random"}\'); '
+        "repeat for several; the plain env is always evaluated",
+    )
+    tr.add_argument("--eval-episodes", type=int, default=100, help="evaluation seeds (from 1000)")
     tr.add_argument("--tensorboard", default=None, help="tensorboard log folder")
     tr.add_argument("--threads", type=int, default=1, help="torch threads")
     tr.add_argument("--no-progress", action="store_true", help="no progress display")
@@ -275,19 +302,51 @@ def _evaluate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def _json_config(text: str | None, flag: str) -> Any:
+    """``--flag JSON`` or ``--flag @file``: a JSON object or a list of JSON objects."""
+    if text is None:
+        return None
+    if text.lstrip().startswith("["):
+        try:
+            value = json.loads(text)
+        except ValueError as err:
+            raise UsageError(f"{flag}: not valid JSON ({err})") from err
+        if not value or not all(isinstance(v, dict) for v in value):
+            raise UsageError(f"{flag}: a list must hold JSON objects ({{...}})")
+        return value
+    if text.startswith("@"):
+        path = Path(text[1:])
+        try:
+            content = path.read_text()
+        except OSError as err:
+            raise UsageError(f"{flag}: cannot read {path} ({err.strerror or err})") from err
+        if content.lstrip().startswith("["):
+            return _json_config(content, flag)
+    return _json_arg(text, flag)
+
+
 def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _check_env_id(args.env)
     if args.timesteps < 1:
         raise UsageError("--timesteps must be >= 1")
+    if args.n_envs < 1:
+        raise UsageError("--n-envs must be >= 1")
+    if args.eval_episodes < 1:
+        raise UsageError("--eval-episodes must be >= 1")
+    env_config = _json_config(args.env_config, "--env-config")
+    hyperparams = _json_arg(args.hyperparams, "--hyperparams")
+    eval_configs = [_json_arg(c, "--eval-env-config") or {} for c in args.eval_env_config or ()]
     out = Path(args.out)
     _check_out_file(out.with_suffix(".zip"))
     try:
-        from raltper_eval.agents import EVAL_SEEDS, train_and_record
+        from raltper_eval.agents import eval_seeds, train_and_record
     except ImportError as err:
         raise UsageError(str(err)) from err
     from raltper_eval.progress import Progress
 
-    with Progress(f"evaluating on seeds {EVAL_SEEDS[0]}..{EVAL_SEEDS[-1]}", len(EVAL_SEEDS),
+    seeds = eval_seeds(args.eval_episodes)
+    total = len(seeds) * (1 + len(eval_configs))
+    with Progress(f"evaluating on seeds {seeds[0]}..{seeds[-1]}", total,
                   enabled=not args.no_progress) as bar:  # fmt: skip
         result = train_and_record(
             args.algo,
@@ -296,12 +355,26 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
             args.seed,
             out,
             callback=bar,
+            seeds=seeds,
+            eval_env_configs=eval_configs,
+            env_config=env_config,
+            policy=args.policy,
+            n_envs=args.n_envs,
+            hyperparameters=hyperparams,
             tensorboard=args.tensorboard,
             progress_bar=not args.no_progress,
             torch_threads=args.threads,
             command=["raltper", *argv],
         )
-    print(f"saved {result.model_path} and {result.record_path}")
+    ev = result.record.get("evaluation", {})
+    if ev:
+        print(
+            f"{args.env}: success {ev['success_rate']:.2f}, collision {ev['collision_rate']:.2f} "
+            f"on {len(ev['seeds'])} seeds"
+        )
+    for label, e in result.record.get("evaluations", {}).items():
+        print(f"{label}: success {e['success_rate']:.2f}, collision {e['collision_rate']:.2f}")
+    print(f"saved {result.model_path}, {result.record_path} and {result.curve_path}")
     return 0
 
 

@@ -36,7 +36,9 @@ from raltper_eval.rollout import (
     EpisodeTask,
     build_policy,
     make_env,
+    make_policy_env,
     one_line,
+    policy_env_config,
 )
 from raltper_eval.summary import ordered, summarize, sweep_summary
 
@@ -90,8 +92,11 @@ def parse_alphas(text: str | None) -> list[float] | None:
 
 # ------------------------------------------------------------------------------ checks
 def _is_rl(name: str) -> tuple[str, str] | None:
-    algo, sep, path = name.partition(":")
-    return (algo, path) if algo in ("ppo", "sac") and (path or not sep) else None
+    """``(algo, path)`` of an agent name (``path`` empty: the shipped model), else None."""
+    from planners.rl import parse_agent_name
+
+    agent = parse_agent_name(name)
+    return None if agent is None else (agent.algo, agent.path or "")
 
 
 def _model_path(name: str, env_id: str) -> Path | None:
@@ -112,12 +117,12 @@ def check_policy_name(name: str, env_id: str) -> None:
     cannot be built (unknown name, missing model file, missing extra), without building it."""
     from planners import POLICY_NAMES
 
-    if name in POLICY_NAMES and name not in ("ppo", "sac"):
-        return
     rl = _is_rl(name)
+    if name in POLICY_NAMES and rl is None:
+        return
     if rl is not None:
         algo, _ = rl
-        from planners.rl import _require_sb3
+        from planners.rl import require_sb3
 
         model = _model_path(name, env_id)  # the shipped one raises if there is none
         if model is None or not model.exists():
@@ -125,10 +130,11 @@ def check_policy_name(name: str, env_id: str) -> None:
                 f"model file not found: {rl[1]}; train one with `raltper train --algo {algo} "
                 f"--env {env_id} --timesteps 200000 --seed 0 --out {algo}.zip`"
             )
-        _require_sb3()
+        require_sb3()
         return
     raise ValueError(
-        f"unknown policy {name!r}; choose from {', '.join(POLICY_NAMES)}, or ppo:PATH / sac:PATH"
+        f"unknown policy {name!r}; choose from {', '.join(POLICY_NAMES)}, or ALGO:PATH / "
+        "shielded:ALGO:PATH (ALGO: ppo, sac, ppo-lag)"
     )
 
 
@@ -145,9 +151,21 @@ def _check_env(env_id: str, env_config: Mapping[str, Any] | None) -> gym.Env:
     return make_env(env_id, env_config)  # unknown config keys raise ValueError here
 
 
-def _probe(name: str, env: gym.Env, config: Mapping[str, Any] | None, seed: int) -> None:
-    """Build ``name`` on the probe ``env`` and ask it for one action of the right shape."""
+def _probe(
+    name: str,
+    env: gym.Env,
+    config: Mapping[str, Any] | None,
+    seed: int,
+    env_config: Mapping[str, Any] | None = None,
+) -> None:
+    """Build ``name`` on the probe ``env`` (or, for a policy that needs observation keys of
+    its own, on the env :func:`~raltper_eval.rollout.make_policy_env` makes for it) and ask
+    it for one action of the right shape."""
+    own: gym.Env | None = None
     try:
+        spec_id = env.spec.id if env.spec is not None else None
+        if spec_id is not None and policy_env_config(spec_id, env_config, name) != env_config:
+            env = own = make_policy_env(spec_id, env_config, name)
         policy = build_policy(name, env, config, seed)
         obs, _ = env.reset(seed=seed)
         policy.reset()
@@ -166,6 +184,10 @@ def _probe(name: str, env: gym.Env, config: Mapping[str, Any] | None, seed: int)
         raise ValueError(
             f"policy {name!r} cannot run on {_env_name(env)}: {one_line(err)}"
         ) from err
+    finally:
+        if own is not None:
+            with contextlib.suppress(Exception):
+                own.close()
 
 
 def _env_name(env: gym.Env) -> str:
@@ -195,7 +217,8 @@ def _runs(
     """``(label, name, config)`` per policy run, in the order given (α ascending)."""
     runs: list[tuple[str, str, dict[str, Any] | None]] = []
     for name in policies:
-        base = dict(policy_config) if policy_config and name in MPC_POLICIES else {}
+        shield = name.startswith("shielded:")  # RALTPER settings for the shield
+        base = dict(policy_config) if policy_config and (name in MPC_POLICIES or shield) else {}
         if alphas and name in RISK_POLICIES:
             runs.extend((label(name, a), name, {**base, "alpha": float(a)}) for a in alphas)
         else:
@@ -328,7 +351,7 @@ def evaluate(
     try:
         for name in policies:  # every policy built and asked once, before any episode
             config = next(c for lab, n, c in runs if n == name)
-            _probe(name, probe, config, seeds[0])
+            _probe(name, probe, config, seeds[0], env_config)
     finally:
         with contextlib.suppress(Exception):
             probe.close()

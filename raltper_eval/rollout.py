@@ -42,7 +42,9 @@ __all__ = [
     "EpisodeTask",
     "build_policy",
     "make_env",
+    "make_policy_env",
     "one_line",
+    "policy_env_config",
     "row_differences",
     "run_episode",
     "run_task",
@@ -88,6 +90,7 @@ CSV_COLUMNS = (
     "stalls",
     "replans",
     "cap_hits",
+    "interventions",
     "iterations_mean",
     "iterations_total",
     "solver_statuses",
@@ -123,7 +126,7 @@ TEXT_COLUMNS += ("solver_statuses", "compute_model")
 BOOL_COLUMNS: tuple[str, ...] = ("success", "collision", "offroad", "terminated", "truncated")
 INT_COLUMNS: tuple[str, ...] = ("seed", "steps", "lane_departures", "offroad_steps")
 INT_COLUMNS += ("lon_jerk_violations", "jerk_violations", "solves", "solver_failures")
-INT_COLUMNS += ("fallbacks", "stalls", "replans", "cap_hits", "iterations_total")
+INT_COLUMNS += ("fallbacks", "stalls", "replans", "cap_hits", "interventions", "iterations_total")
 INT_COLUMNS += ("policy_calls", "busy_steps", "deadline_misses")
 
 
@@ -137,18 +140,51 @@ def make_env(env_id: str, env_config: Mapping[str, Any] | None, **kwargs: Any) -
     return gym.make(env_id, **kwargs)
 
 
+def policy_env_config(
+    env_id: str, env_config: Mapping[str, Any] | None, policy_name: str
+) -> Mapping[str, Any] | None:
+    """``env_config`` with the observation keys that ``policy_name`` needs added
+    (:func:`planners.rl.observation_config`: a learning agent's range sensor; nothing for the
+    other policies). These keys only add to the observation: the world — scenario, obstacle
+    motion, measurement noise — of a seed stays the one every other policy sees. A value
+    the env config sets differently raises ``ValueError``."""
+    from planners.rl import observation_config
+
+    needs = observation_config(policy_name, env_id)
+    if not needs:
+        return env_config
+    cfg = dict(env_config or {})
+    given = dict(cfg.get("observation") or {})
+    clash = {k: (given[k], v) for k, v in needs.items() if k in given and given[k] != v}
+    if clash:
+        parts = ", ".join(f"{k}={v[1]!r} (the env config sets {v[0]!r})" for k, v in clash.items())
+        raise ValueError(f"policy {policy_name!r} needs config['observation'] {parts}")
+    cfg["observation"] = {**given, **needs}
+    return cfg
+
+
+def make_policy_env(
+    env_id: str, env_config: Mapping[str, Any] | None, policy_name: str, **kwargs: Any
+) -> gym.Env:
+    """The env ``policy_name`` runs in: :func:`make_env` with :func:`policy_env_config`
+    (the one place the harness makes an env for a policy)."""
+    return make_env(env_id, policy_env_config(env_id, env_config, policy_name), **kwargs)
+
+
 def build_policy(
     name: str, env: gym.Env, policy_config: Mapping[str, Any] | None, seed: int
 ) -> Any:
     """The policy ``name`` for ``env``: the one place the evaluation builds policies.
 
     ``policy_config`` holds :class:`~planners.RaltperConfig` fields as plain values (nested
-    ``nmpc`` / ``astar`` as dicts) for the MPC names (:data:`MPC_POLICIES`); they layer on
+    ``nmpc`` / ``astar`` as dicts) for the MPC names (:data:`MPC_POLICIES`) and the shield of
+    the ``shielded:`` agents; they layer on
     the env's preset (only the keys given count), the name's defining fields on top. The
     other policies take no MPC settings. Unknown keys raise ``ValueError`` naming the valid
     ones.
     """
-    config = dict(policy_config) if name in MPC_POLICIES and policy_config else None
+    shielded = name.startswith("shielded:")
+    config = dict(policy_config) if (name in MPC_POLICIES or shielded) and policy_config else None
     return make_policy(name, env, config=config, seed=int(seed))
 
 
@@ -263,7 +299,7 @@ def run_episode(
     env: gym.Env | None = None
     world: WorldHash | None = None
     try:
-        env = make_env(env_id, env_config)
+        env = make_policy_env(env_id, env_config, policy_name)
         base = env.unwrapped
         dt = float(getattr(base, "dt", dt))
         policy = build_policy(policy_name, env, policy_config, int(seed))
@@ -345,6 +381,7 @@ def run_episode(
             "stalls": int(stats.get("stalls", 0)),
             "replans": int(stats.get("replans", 0)),
             "cap_hits": int(stats.get("cap_hits", 0)),
+            "interventions": int(stats.get("interventions", 0)),
             "iterations_mean": float(np.mean(its)) if its else math.nan,
             "iterations_total": int(sum(its)),
             "solver_statuses": json.dumps(dict(sorted(statuses.items()))),

@@ -1,0 +1,285 @@
+"""Training SB3 agents on raltper_gym envs: :func:`train` writes the model and its JSON record.
+
+The training env is a ``DummyVecEnv`` of ``n_envs`` copies of ``gym.make(env_id,
+config=...)``, each behind a ``Monitor`` that logs every episode's return, length,
+``is_success``, ``collision`` and ``cost`` to ``<model>.monitor/<i>.monitor.csv`` (the
+learning curves). ``env_config`` is one env config, or a list of them cycled over the envs
+(a mixture, e.g. the paper layout in one env and random layouts in the others); every entry
+must ask for the same observation. ``policy="MultiInputPolicy"`` (default) trains on the Dict
+observation with each key scaled (:mod:`planners.rl.features`); ``"MlpPolicy"`` on the
+flattened observation. Env ``i`` is seeded ``seed + i`` at its first reset, later resets
+continue its own random stream; evaluations use other seeds (``raltper_eval.agents``).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import platform
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from planners.rl.loading import algo_class, require_sb3
+from planners.rl.names import RL_ALGOS
+
+__all__ = [
+    "DEFAULT_HYPERPARAMETERS",
+    "MONITOR_KEYWORDS",
+    "POLICIES",
+    "TrainResult",
+    "env_configs",
+    "make_training_env",
+    "monitor_dir",
+    "train",
+]
+
+#: the ``info`` keys each ``Monitor`` row records at the end of an episode
+MONITOR_KEYWORDS = ("is_success", "collision", "cost")
+#: the SB3 policy classes :func:`train` takes
+POLICIES = ("MultiInputPolicy", "MlpPolicy")
+
+#: per algorithm, the hyperparameters :func:`train` uses unless told otherwise
+DEFAULT_HYPERPARAMETERS: Mapping[str, Mapping[str, Any]] = {
+    "ppo": {
+        "n_steps": 256,
+        "batch_size": 256,
+        "n_epochs": 10,
+        "learning_rate": 3e-4,
+        "gamma": 0.99,
+        "gae_lambda": 0.95,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "policy_kwargs": {"net_arch": {"pi": [128, 128], "vf": [128, 128]}},
+    },
+    "ppo-lag": {
+        "n_steps": 256,
+        "batch_size": 256,
+        "n_epochs": 10,
+        "learning_rate": 3e-4,
+        "gamma": 0.99,
+        "gae_lambda": 0.95,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "cost_limit": 0.02,
+        "lagrange_lr": 0.05,
+        "lagrange_init": 0.0,
+        "policy_kwargs": {"net_arch": {"pi": [128, 128], "vf": [128, 128]}},
+    },
+    "sac": {
+        "learning_starts": 2000,
+        "buffer_size": 300_000,
+        "batch_size": 256,
+        "learning_rate": 3e-4,
+        "gamma": 0.99,
+        "tau": 0.005,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "policy_kwargs": {"net_arch": [128, 128]},
+    },
+}
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train` wrote: the model, its JSON record and the Monitor logs."""
+
+    model_path: Path
+    record_path: Path
+    record: dict[str, Any]
+    monitor_dir: Path
+    curve_path: Path | None = None  #: the learning-curve PNG, once drawn (raltper_eval)
+
+
+def monitor_dir(model_path: str | Path) -> Path:
+    """The folder of a model's Monitor logs: ``<model without .zip>.monitor``."""
+    return Path(model_path).with_suffix(".monitor")
+
+
+def env_configs(env_config: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None) -> list[dict]:
+    """``env_config`` as a non-empty list of configs (one config, or a list of them), checked
+    to ask for one observation."""
+    if env_config is None:
+        return [{}]
+    cfgs = [dict(env_config)] if isinstance(env_config, Mapping) else [dict(c) for c in env_config]
+    if not cfgs:
+        raise ValueError("env_config: give an env config, or a non-empty list of them")
+    for c in cfgs:
+        if not isinstance(c, Mapping):
+            raise ValueError(f"env_config entries must be JSON objects, got {c!r}")
+    obs = [json.dumps(c.get("observation", {}), sort_keys=True) for c in cfgs]
+    if len(set(obs)) > 1:
+        raise ValueError(
+            "the env configs of a mixture must ask for the same observation "
+            f"(config['observation']); got {sorted(set(obs))}"
+        )
+    return cfgs
+
+
+def _make_one(env_id: str, cfg: Mapping[str, Any], flat: bool, log: Path | None) -> gym.Env:
+    from stable_baselines3.common.monitor import Monitor
+
+    import raltper_gym  # noqa: F401  (registers the ids)
+
+    kwargs: dict[str, Any] = {}
+    if cfg:
+        kwargs["config"] = copy.deepcopy(dict(cfg))
+        if "max_steps" in cfg:
+            kwargs["max_episode_steps"] = int(cfg["max_steps"])
+    env: gym.Env = gym.make(env_id, **kwargs)
+    if flat:
+        env = gym.wrappers.FlattenObservation(env)
+    filename = None if log is None else str(log)
+    return Monitor(env, filename, info_keywords=MONITOR_KEYWORDS)
+
+
+def make_training_env(
+    env_id: str,
+    env_config: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
+    *,
+    n_envs: int = 1,
+    policy: str = "MultiInputPolicy",
+    log_dir: str | Path | None = None,
+) -> Any:
+    """The ``DummyVecEnv`` an agent is trained on (see the module docstring)."""
+    require_sb3()
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    if policy not in POLICIES:
+        raise ValueError(f"policy must be one of {', '.join(POLICIES)}, got {policy!r}")
+    if int(n_envs) < 1:
+        raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    cfgs = env_configs(env_config)
+    flat = policy == "MlpPolicy"
+    logs: list[Path | None] = [None] * int(n_envs)
+    if log_dir is not None:
+        folder = Path(log_dir)
+        folder.mkdir(parents=True, exist_ok=True)
+        for old in folder.glob("*.monitor.csv"):
+            old.unlink()
+        logs = [folder / str(i) for i in range(int(n_envs))]
+    fns = [
+        (lambda i=i: _make_one(env_id, cfgs[i % len(cfgs)], flat, logs[i]))
+        for i in range(int(n_envs))
+    ]
+    return DummyVecEnv(fns)  # type: ignore[arg-type]
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in ("raltper_gym", "stable_baselines3", "torch", "gymnasium", "numpy", "casadi"):
+        try:
+            mod = __import__(name)
+            out[name] = str(getattr(mod, "__version__", "?"))
+        except ImportError:
+            out[name] = "missing"
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, type):
+        return f"{value.__module__}.{value.__qualname__}"
+    return value
+
+
+def train(
+    algo: str,
+    env_id: str,
+    timesteps: int,
+    seed: int,
+    out: str | Path,
+    *,
+    env_config: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
+    policy: str = "MultiInputPolicy",
+    n_envs: int = 1,
+    hyperparameters: Mapping[str, Any] | None = None,
+    tensorboard: str | None = None,
+    progress_bar: bool = True,
+    torch_threads: int = 1,
+    command: list[str] | None = None,
+) -> TrainResult:
+    """Train ``algo`` (``ppo``, ``sac``, ``ppo-lag``) on ``env_id`` and save ``out``
+    (``.zip``), ``out.json`` (the record) and the Monitor logs (:func:`monitor_dir`).
+
+    ``hyperparameters`` override :data:`DEFAULT_HYPERPARAMETERS` key by key
+    (``policy_kwargs`` too). The record holds the exact command, seed, timesteps, wall time,
+    package versions, the policy, ``n_envs``, the hyperparameters and the env config.
+    (``raltper train`` adds the metrics of deterministic rollouts with
+    ``raltper_eval.agents``; the planners do not depend on the evaluation.)
+    """
+    if int(timesteps) < 1:
+        raise ValueError(f"timesteps must be >= 1, got {timesteps}")
+    if algo not in RL_ALGOS:
+        raise ValueError(f"algo must be one of {', '.join(RL_ALGOS)}, got {algo!r}")
+    cfgs = env_configs(env_config)
+    cls = algo_class(algo)
+    import torch
+
+    torch.set_num_threads(int(torch_threads))
+    from stable_baselines3.common.utils import set_random_seed
+
+    set_random_seed(seed)
+    out = Path(out)
+    if out.suffix != ".zip":
+        out = out.with_suffix(".zip")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    logs = monitor_dir(out)
+    env = make_training_env(env_id, cfgs, n_envs=n_envs, policy=policy, log_dir=logs)
+    hp: dict[str, Any] = copy.deepcopy(dict(DEFAULT_HYPERPARAMETERS[algo]))
+    for key, value in (hyperparameters or {}).items():
+        if key == "policy_kwargs" and isinstance(value, Mapping):
+            hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), **value}
+        else:
+            hp[key] = value
+    policy_kwargs = dict(hp.pop("policy_kwargs", {}))
+    if policy == "MultiInputPolicy":
+        from planners.rl.features import scaled_policy_kwargs
+
+        policy_kwargs = {**scaled_policy_kwargs(env.observation_space), **policy_kwargs}
+    policy_name: Any = policy
+    if algo == "ppo-lag":
+        from planners.rl.lagrangian import cost_policy
+
+        policy_name = cost_policy(policy)
+    kwargs: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": tensorboard}
+    model = cls(policy_name, env, policy_kwargs=policy_kwargs, **kwargs, **hp)
+    t0 = time.perf_counter()
+    try:
+        import rich  # noqa: F401
+        import tqdm  # noqa: F401
+
+        bar = progress_bar
+    except ImportError:
+        bar = False
+    model.learn(total_timesteps=int(timesteps), progress_bar=bar)
+    wall = time.perf_counter() - t0
+    model.save(out)
+    env.close()
+    record: dict[str, Any] = {
+        "algo": algo,
+        "env": env_id,
+        "timesteps": int(timesteps),
+        "seed": int(seed),
+        "command": command if command is not None else sys.argv,
+        "wall_time_s": round(wall, 1),
+        "policy": policy,
+        "observation": "Dict" if policy == "MultiInputPolicy" else "FlattenObservation(Dict)",
+        "n_envs": int(n_envs),
+        "env_config": cfgs[0] if len(cfgs) == 1 else cfgs,
+        "hyperparameters": _jsonable({"seed": seed, **hp, "policy_kwargs": policy_kwargs}),
+        "versions": _versions(),
+    }
+    if algo == "ppo-lag":
+        record["lagrangian"] = model.lagrangian_record()
+    record_path = out.with_suffix(".json")
+    record_path.write_text(json.dumps(record, indent=2, default=str))
+    return TrainResult(out, record_path, record, logs)

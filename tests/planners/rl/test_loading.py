@@ -1,0 +1,125 @@
+"""Loading agents: shipped and saved models, Dict and flattened, and every way they fail."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401
+
+pytest.importorskip("stable_baselines3")
+
+from planners import make_policy
+from planners.rl import SB3Policy, observation_config, pretrained_path, saved_algo
+from tests.planners.rl.tiny import LANE, OBS
+
+SHIPPED = [
+    (a, e) for a in ("ppo", "sac", "ppo-lag") for e in ("RaltperLane-v0", "RaltperOpenArea-v0")
+]
+
+
+def _shipped() -> list[tuple[str, str]]:
+    out = []
+    for algo, env_id in SHIPPED:
+        try:
+            pretrained_path(algo, env_id)
+        except FileNotFoundError:
+            continue
+        out.append((algo, env_id))
+    return out
+
+
+def _env(cfg: dict | None = None) -> gym.Env:
+    return gym.make(LANE, config=cfg) if cfg else gym.make(LANE)
+
+
+def test_ppo_and_sac_ship_for_the_lane_and_the_open_area() -> None:
+    for pair in [(a, e) for a in ("ppo", "sac") for e in ("RaltperLane-v0", "RaltperOpenArea-v0")]:
+        assert pair in _shipped()
+
+
+@pytest.mark.parametrize(("algo", "env_id"), _shipped())
+def test_pretrained_loads_and_acts_on_the_plain_env_id(algo: str, env_id: str) -> None:
+    needs = observation_config(algo, env_id)
+    env = gym.make(env_id, config={"observation": needs} if needs else None)
+    policy = make_policy(algo, env)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs, deterministic=True)
+    assert env.action_space.contains(np.asarray(action, dtype=np.float32))
+    record = json.loads(pretrained_path(algo, env_id).with_suffix(".json").read_text())
+    assert record["algo"] == algo and record["env"] == env_id
+    assert record["command"][:2] == ["raltper", "train"]
+    assert {"seed", "timesteps", "versions", "hyperparameters", "env_config"} <= record.keys()
+    assert len(record["evaluation"]["seeds"]) >= 50
+
+
+def test_a_dict_model_gets_its_keys_and_a_flat_model_the_flattened_base(
+    tiny_models: dict[str, Path],
+) -> None:
+    env = _env({"observation": OBS})  # the env has the sensor keys
+    obs, _ = env.reset(seed=3)
+    d = make_policy(f"ppo:{tiny_models['dict']}", env)
+    f = make_policy(f"ppo:{tiny_models['flat']}", env)  # trained without them
+    assert isinstance(d, SB3Policy) and d.is_dict
+    assert isinstance(f, SB3Policy) and not f.is_dict
+    for policy, model_obs in (
+        (d, {k: obs[k] for k in d.model.observation_space.spaces}),
+        (f, gym.spaces.flatten(f._flat, {k: obs[k] for k in f._flat.spaces})),  # type: ignore[union-attr]
+    ):
+        action, _ = policy.predict(obs)
+        expected, _ = policy.model.predict(model_obs, deterministic=True)
+        np.testing.assert_allclose(action, expected, rtol=0, atol=0)
+    # batched (a VecEnv's observation): one action per env
+    batch = {k: np.stack([v, v]) for k, v in obs.items()}
+    for policy in (d, f):
+        policy.n_envs = 2
+        actions, _ = policy.predict(batch)
+        assert actions.shape == (2, 2)
+    assert f._flat is not None and "ranges" not in f._flat.spaces
+
+
+def test_a_model_trained_with_ranges_on_an_env_without_them_fails_with_the_fix(
+    tiny_models: dict[str, Path],
+) -> None:
+    with pytest.raises(ValueError, match=r"'ranges'.*does not produce.*observation"):
+        make_policy(f"ppo:{tiny_models['dict']}", _env())
+    with pytest.raises(ValueError, match=r"shape \(4,\) here, the model was trained on \(8,\)"):
+        make_policy(f"ppo:{tiny_models['dict']}", _env({"observation": {**OBS, "ranges": 4}}))
+    with pytest.raises(ValueError, match="max_range = 10 m, this env clips them at 5 m"):
+        make_policy(f"ppo:{tiny_models['dict']}", _env({"observation": {**OBS, "max_range": 5.0}}))
+
+
+def test_wrong_algorithm_junk_and_missing_files_fail_with_one_line(
+    tiny_models: dict[str, Path], tmp_path: Path
+) -> None:
+    env = _env({"observation": OBS})
+    assert saved_algo(tiny_models["dict"]) == "ppo"
+    assert saved_algo(tiny_models["sac"]) == "sac"
+    with pytest.raises(ValueError, match="holds a ppo model, not sac; use --policy ppo:"):
+        make_policy(f"sac:{tiny_models['dict']}", env)
+    with pytest.raises(ValueError, match="holds a sac model, not ppo"):
+        make_policy(f"ppo:{tiny_models['sac']}", env)
+    junk = tmp_path / "junk.zip"
+    junk.write_bytes(b"\x00not a zip\xff" * 10)
+    with pytest.raises(ValueError, match="not a saved stable-baselines3 model"):
+        make_policy(f"ppo:{junk}", env)
+    with pytest.raises(FileNotFoundError, match="not found"):
+        make_policy(f"ppo:{tmp_path / 'none.zip'}", env)
+
+
+def test_the_observation_config_comes_from_the_record_else_from_the_model(
+    tiny_models: dict[str, Path], tmp_path: Path
+) -> None:
+    assert observation_config(f"ppo:{tiny_models['dict']}", LANE) == OBS
+    assert observation_config(f"shielded:ppo:{tiny_models['dict']}", LANE) == OBS
+    assert observation_config(f"ppo:{tiny_models['flat']}", LANE) == {}
+    bare = tmp_path / "bare.zip"  # no JSON record beside it (e.g. an rl_zoo3 model)
+    shutil.copy(tiny_models["dict"], bare)
+    assert observation_config(f"ppo:{bare}", LANE) == {"ranges": 8, "max_range": 10.0}
+    for name in ("raltper", "astar", "random", "nominal", f"ppo:{tmp_path / 'none.zip'}"):
+        assert observation_config(name, LANE) == {}

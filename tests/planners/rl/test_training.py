@@ -1,0 +1,96 @@
+"""train(): the record, the Monitor logs, mixtures of env configs, the scaled features."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401
+
+pytest.importorskip("stable_baselines3")
+
+from planners.rl import make_training_env, train
+from tests.planners.rl.tiny import LANE, OBS, TINY_PPO
+
+
+def test_the_record_holds_what_reproduces_the_run(tiny_models: dict[str, Path]) -> None:
+    record = json.loads(tiny_models["dict"].with_suffix(".json").read_text())
+    assert record["algo"] == "ppo" and record["env"] == LANE and record["seed"] == 0
+    assert record["timesteps"] == 64 and record["policy"] == "MultiInputPolicy"
+    assert record["env_config"] == {"max_steps": 20, "observation": OBS}
+    hp = record["hyperparameters"]
+    assert hp["n_steps"] == 64 and hp["n_epochs"] == 1 and hp["gamma"] == 0.99
+    assert hp["policy_kwargs"]["features_extractor_class"].endswith("ScaledCombinedExtractor")
+    assert hp["policy_kwargs"]["net_arch"] == {"pi": [128, 128], "vf": [128, 128]}
+    assert {"torch", "stable_baselines3", "gymnasium"} <= record["versions"].keys()
+    assert record["wall_time_s"] >= 0
+
+
+def test_monitor_logs_record_success_collision_and_cost(tiny_models: dict[str, Path]) -> None:
+    files = sorted(tiny_models["dict"].with_suffix(".monitor").glob("*.monitor.csv"))
+    assert len(files) == 1
+    lines = [x for x in files[0].read_text().splitlines() if not x.startswith("#")]
+    rows = list(csv.DictReader(lines))
+    assert rows and {"r", "l", "t", "is_success", "collision", "cost"} <= rows[0].keys()
+    assert sum(int(r["l"]) for r in rows) <= 64 and all(int(r["l"]) <= 20 for r in rows)
+
+
+def test_a_mixture_cycles_its_configs_over_the_envs() -> None:
+    cfgs = [{"layout": "paper", "observation": OBS}, {"layout": "random", "observation": OBS}]
+    vec = make_training_env("RaltperOpenArea-v0", cfgs, n_envs=3)
+    layouts = [c["layout"] for c in vec.get_attr("config")]
+    assert layouts == ["paper", "random", "paper"]
+    assert "ranges" in vec.observation_space.spaces
+    with pytest.raises(ValueError, match="same observation"):
+        make_training_env(LANE, [{"observation": OBS}, {}], n_envs=2)
+    flat = make_training_env(LANE, {"observation": OBS}, n_envs=1, policy="MlpPolicy")
+    assert isinstance(flat.observation_space, gym.spaces.Box)
+
+
+def test_training_is_reproducible_for_a_seed(tmp_path: Path) -> None:
+    kw = {
+        "env_config": {"max_steps": 10, "observation": OBS},
+        "hyperparameters": TINY_PPO,
+        "progress_bar": False,
+    }
+    a = train("ppo", LANE, 64, 3, tmp_path / "a.zip", **kw)
+    b = train("ppo", LANE, 64, 3, tmp_path / "b.zip", **kw)
+    from stable_baselines3 import PPO
+
+    pa, pb = PPO.load(a.model_path), PPO.load(b.model_path)
+    for x, y in zip(pa.policy.parameters(), pb.policy.parameters(), strict=True):
+        np.testing.assert_array_equal(x.detach().numpy(), y.detach().numpy())
+
+
+def test_the_scaled_extractor_divides_each_component_by_its_bound() -> None:
+    from planners.rl.features import ScaledCombinedExtractor, observation_scales
+
+    space = gym.make(LANE, config={"observation": OBS}).observation_space
+    scales = observation_scales(space)
+    assert scales["ranges"] == [0.1] * 8  # 1 / max_range
+    assert scales["ego"] == [0.1, 0.1, pytest.approx(1 / np.pi, abs=1e-6)]
+    assert scales["obstacles_mask"] == [1.0]
+    ext = ScaledCombinedExtractor(space, scales)
+    import torch as th
+
+    obs = {
+        k: th.as_tensor(np.asarray(v, dtype=np.float32)[None]) for k, v in space.sample().items()
+    }
+    out = ext(obs).numpy()[0]
+    assert out.shape == (ext.features_dim,) == (sum(len(v) for v in scales.values()),)
+    expected = np.concatenate([obs[k].numpy().ravel() * np.array(scales[k]) for k in space])
+    np.testing.assert_allclose(out, expected, rtol=1e-6)
+
+
+def test_bad_arguments_name_the_fix(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="algo must be one of"):
+        train("td3", LANE, 10, 0, tmp_path / "x.zip")
+    with pytest.raises(ValueError, match="timesteps"):
+        train("ppo", LANE, 0, 0, tmp_path / "x.zip")
+    with pytest.raises(ValueError, match="policy must be one of"):
+        make_training_env(LANE, None, policy="CnnPolicy")
