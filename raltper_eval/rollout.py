@@ -44,7 +44,9 @@ __all__ = [
     "EpisodeTask",
     "build_policy",
     "make_env",
+    "make_policy_env",
     "one_line",
+    "policy_env_config",
     "row_differences",
     "run_episode",
     "run_task",
@@ -144,18 +146,51 @@ def make_env(env_id: str, env_config: Mapping[str, Any] | None, **kwargs: Any) -
     return gym.make(env_id, **kwargs)
 
 
+def policy_env_config(
+    env_id: str, env_config: Mapping[str, Any] | None, policy_name: str
+) -> Mapping[str, Any] | None:
+    """``env_config`` with the observation keys that ``policy_name`` needs added
+    (:func:`planners.rl.observation_config`: a learning agent's range sensor; nothing for the
+    other policies). These keys only add to the observation: the world — scenario, obstacle
+    motion, measurement noise — of a seed stays the one every other policy sees. A value
+    the env config sets differently raises ``ValueError``."""
+    from planners.rl import observation_config
+
+    needs = observation_config(policy_name, env_id)
+    if not needs:
+        return env_config
+    cfg = dict(env_config or {})
+    given = dict(cfg.get("observation") or {})
+    clash = {k: (given[k], v) for k, v in needs.items() if k in given and given[k] != v}
+    if clash:
+        parts = ", ".join(f"{k}={v[1]!r} (the env config sets {v[0]!r})" for k, v in clash.items())
+        raise ValueError(f"policy {policy_name!r} needs config['observation'] {parts}")
+    cfg["observation"] = {**given, **needs}
+    return cfg
+
+
+def make_policy_env(
+    env_id: str, env_config: Mapping[str, Any] | None, policy_name: str, **kwargs: Any
+) -> gym.Env:
+    """The env ``policy_name`` runs in: :func:`make_env` with :func:`policy_env_config`
+    (the one place the harness makes an env for a policy)."""
+    return make_env(env_id, policy_env_config(env_id, env_config, policy_name), **kwargs)
+
+
 def build_policy(
     name: str, env: gym.Env, policy_config: Mapping[str, Any] | None, seed: int
 ) -> Any:
     """The policy ``name`` for ``env``: the one place the evaluation builds policies.
 
     ``policy_config`` holds :class:`~planners.RaltperConfig` fields as plain values (nested
-    ``nmpc`` / ``astar`` as dicts) for the MPC names (:data:`MPC_POLICIES`); they layer on
+    ``nmpc`` / ``astar`` as dicts) for the MPC names (:data:`MPC_POLICIES`) and the shield of
+    the ``shielded:`` agents; they layer on
     the env's preset (only the keys given count), the name's defining fields on top. The
     other policies take no MPC settings. Unknown keys raise ``ValueError`` naming the valid
     ones.
     """
-    config = dict(policy_config) if name in MPC_POLICIES and policy_config else None
+    shielded = name.startswith("shielded:")
+    config = dict(policy_config) if (name in MPC_POLICIES or shielded) and policy_config else None
     return make_policy(name, env, config=config, seed=int(seed))
 
 
@@ -270,7 +305,7 @@ def run_episode(
     env: gym.Env | None = None
     world: WorldHash | None = None
     try:
-        env = make_env(env_id, env_config)
+        env = make_policy_env(env_id, env_config, policy_name)
         base = env.unwrapped
         dt = float(getattr(base, "dt", dt))
         policy = build_policy(policy_name, env, policy_config, int(seed))
