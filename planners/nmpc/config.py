@@ -9,7 +9,7 @@ problem; :class:`PlanResult` is what a solve returns.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -17,7 +17,24 @@ from planners.collision import DEFAULT_EPS
 from planners.layered import LayeredConfig
 from raltper_gym.geometry import Polygon
 
-__all__ = ["SUCCESS_STATUSES", "EllipseSlot", "NMPCConfig", "PlanResult", "PolygonSlot"]
+__all__ = [
+    "BACKENDS",
+    "QP_SOLVERS",
+    "SUCCESS_STATUSES",
+    "Backend",
+    "EllipseSlot",
+    "NMPCConfig",
+    "PlanResult",
+    "PolygonSlot",
+    "QpSolver",
+]
+
+#: the NLP solvers of :class:`NMPCConfig.backend` (docs: README, "Solver backends")
+Backend = Literal["ipopt", "fatrop", "sqp-rti"]
+#: the QP solvers sqp-rti can use (all shipped with CasADi)
+QpSolver = Literal["piqp", "hpipm", "osqp"]
+BACKENDS: tuple[str, ...] = get_args(Backend)
+QP_SOLVERS: tuple[str, ...] = get_args(QpSolver)
 
 #: IPOPT return statuses that count as a solved problem
 SUCCESS_STATUSES = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
@@ -64,6 +81,27 @@ class NMPCConfig(LayeredConfig):
     max_cpu_time: float | None = 2.0
     warm_start_multipliers: bool = True  #: pass shifted multipliers (lam_g, lam_x) to IPOPT
     ipopt_options: dict[str, Any] = field(default_factory=dict)  #: extra IPOPT options
+    #: *build* the solver (README "Solver backends"): "ipopt" (IPOPT + MUMPS, the reference),
+    #: "fatrop" (structure-exploiting interior point, the same tolerances and ``max_iter``)
+    #: or "sqp-rti" (one SQP iteration per control step from the shifted previous solution,
+    #: QP by ``qp_solver``; a cold start, without multipliers, is solved by fatrop). The two
+    #: structured backends carry ``u_{k-1}`` as a state (``u_last{k}``), an exact
+    #: reformulation that makes the cost stage-separable
+    backend: Backend = "ipopt"
+    #: *build* compile the NLP's functions to C once and load them from a cached shared
+    #: library (keyed by a hash of the problem; no compiler: a warning, uncompiled functions)
+    codegen: bool = False
+    #: folder of the codegen cache; None: ``$RALTPER_CACHE_DIR``, else ``~/.cache/raltper_gym``
+    codegen_dir: str | None = None
+    qp_solver: QpSolver = "piqp"  #: *build* sqp-rti's QP solver (measured: README)
+    #: *build* sqp-rti's Hessian: "gauss-newton" (the cost's, constraint curvature ignored)
+    #: or "exact" (the Lagrangian's at the shifted multipliers, eigenvalues clipped per block)
+    rti_hessian: Literal["gauss-newton", "exact"] = "gauss-newton"
+    #: sqp-rti's SQP iterations per control step, at most: the first is the real-time
+    #: iteration; the others run only while the iterate violates a constraint by more than
+    #: ``constr_viol_tol`` (a deterministic budget, like ``max_iter``)
+    rti_max_iter: int = 3
+    fatrop_mu_init: float = 0.1  #: fatrop's initial barrier parameter (it has no dual warm start)
 
     def __post_init__(self) -> None:
         if int(self.horizon) < 1:
@@ -81,6 +119,24 @@ class NMPCConfig(LayeredConfig):
             raise ValueError(f"max_cpu_time must be > 0 s or None, got {self.max_cpu_time}")
         if int(self.max_iter) < 1:
             raise ValueError(f"max_iter must be >= 1, got {self.max_iter}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown NMPC backend {self.backend!r}; valid: {', '.join(BACKENDS)}")
+        if self.qp_solver not in QP_SOLVERS:
+            raise ValueError(
+                f"unknown sqp-rti qp_solver {self.qp_solver!r}; valid: {', '.join(QP_SOLVERS)}"
+            )
+        if self.rti_hessian not in ("gauss-newton", "exact"):
+            raise ValueError(
+                f"rti_hessian must be 'gauss-newton' or 'exact', got {self.rti_hessian!r}"
+            )
+        if not isinstance(self.codegen, bool):
+            raise TypeError(f"codegen must be True or False, got {self.codegen!r}")
+        if self.codegen_dir is not None and not isinstance(self.codegen_dir, str):
+            raise TypeError(f"codegen_dir must be a path string or None, got {self.codegen_dir!r}")
+        if isinstance(self.rti_max_iter, bool) or int(self.rti_max_iter) < 1:
+            raise ValueError(f"rti_max_iter must be an int >= 1, got {self.rti_max_iter!r}")
+        if not self.fatrop_mu_init > 0:
+            raise ValueError(f"fatrop_mu_init must be > 0, got {self.fatrop_mu_init}")
 
 
 @dataclass(frozen=True)
@@ -123,10 +179,10 @@ class PolygonSlot:
 class PlanResult:
     """The outcome of one solve."""
 
-    success: bool  #: IPOPT reported success (or an acceptable level)
-    status: str  #: IPOPT return status
-    iterations: int
-    solve_ms: float  #: wall time of the solver call (ms)
+    success: bool  #: the solver reported success (sqp-rti: QP solved, constraints met)
+    status: str  #: the solver's return status
+    iterations: int  #: NLP iterations (sqp-rti: SQP iterations, a cold start fatrop's)
+    solve_ms: float  #: wall time of the solver call (ms); sqp-rti: ``prep_ms + feedback_ms``
     states: np.ndarray  #: (N+1, nx)
     controls: np.ndarray  #: (N, nu)
     cost: float
@@ -136,6 +192,11 @@ class PlanResult:
     #: largest slack of the soft constraints (m); 0 for a plan that meets every constraint
     slack: float = 0.0
     cap_hit: bool = False  #: the CPU safety cap stopped the solve
+    #: sqp-rti: the preparation phase (linearisation at the shifted guess) (ms); else 0
+    prep_ms: float = 0.0
+    #: the feedback phase, after the measurement: the QP and the constraint check (ms);
+    #: ``solve_ms`` for the other backends
+    feedback_ms: float = 0.0
 
     @property
     def feasible(self) -> bool:

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -41,9 +40,8 @@ from planners.collision import (
     polygon_block,
     polygon_dual_guess,
 )
+from planners.nmpc.backends import SqpRtiBackend, make_backend
 from planners.nmpc.config import (
-    CAP_STATUS,
-    SUCCESS_STATUSES,
     EllipseSlot,
     NMPCConfig,
     PlanResult,
@@ -52,7 +50,7 @@ from planners.nmpc.config import (
 from raltper_gym.dynamics import KinematicBicycle, VehicleModel
 from raltper_gym.geometry import Disk, Ellipse, Polygon
 
-__all__ = ["NMPCProblem"]
+__all__ = ["NMPCProblem", "StageStructure"]
 
 _PAD_OFFSET = 1.0  # m, how far outside a polygon its padding faces lie
 _WEIGHTS = ("w_ref", "w_goal", "w_u", "w_du", "slack_penalty")
@@ -82,6 +80,16 @@ class _Body:
             np.asarray(footprint.vertices, float),
             0.0,
         )
+
+
+@dataclass(frozen=True)
+class StageStructure:
+    """Stage sizes of the NLP (``N + 1`` stages), as fatrop's and HPIPM's ``N, nx, nu, ng``."""
+
+    N: int
+    nx: tuple[int, ...]  #: states of stage k (the gap-closing rows into it)
+    nu: tuple[int, ...]  #: controls and auxiliaries of stage k (the last stage's too)
+    ng: tuple[int, ...]  #: path constraints of stage k
 
 
 class _Blocks:
@@ -118,6 +126,9 @@ class NMPCProblem:
         self._ne, self._npoly = int(cfg.n_ellipse_slots), int(cfg.n_polygon_slots)
         self._mo, self._md, self._mg = cfg.polygon_faces, cfg.drivable_faces, len(self._body.g)
         # dual guesses use the body polygon (a disk's centre: a tiny square with the same G)
+        #: carry u_{k-1} as a state ``u_last{k}`` so that the cost is stage-separable (the
+        #: structure-exploiting backends need a block-diagonal Hessian)
+        self._lifted = cfg.backend != "ipopt"
         self._guess_body = (
             footprint if isinstance(footprint, Polygon) else Polygon.rectangle(1e-6, 1e-6)
         )
@@ -188,6 +199,8 @@ class NMPCProblem:
         self._slack_names: list[str] = []
         for k in range(N + 1):
             var(f"x{k}", self.nx, x_lb, x_ub, "x")
+            if self._lifted and 1 <= k < N:
+                var(f"u_last{k}", self.nu, -math.inf, math.inf, "u_last")
             if k < N:
                 var(f"u{k}", self.nu, self.model.control_lower, self.model.control_upper, "u")
             if k == 0:
@@ -243,7 +256,8 @@ class NMPCProblem:
         for k in range(N):
             uk = var[f"u{k}"] * scale
             J += w_u * ca.dot(uk, uk)
-            du = (var[f"u{k}"] - (u_prev if k == 0 else var[f"u{k - 1}"])) * scale
+            last = u_prev if k == 0 else var[f"u_last{k}" if self._lifted else f"u{k - 1}"]
+            du = (var[f"u{k}"] - last) * scale
             J += w_du * ca.dot(du, du)
         for name in self._slack_names:
             J += rho * var[name]
@@ -272,6 +286,10 @@ class NMPCProblem:
         for k in range(N + 1):
             if k < N:
                 add(f"dyn{k}", self._dynamics(k), "dyn")
+            if self._lifted and k + 1 < N:
+                carry = ConstraintBlock()
+                carry.add(self._var[f"u_last{k + 1}"] - self._var[f"u{k}"], 0.0, 0.0)
+                add(f"carry{k}", carry, "carry")
             if k == 0:
                 init = ConstraintBlock()
                 init.add(self._var["x0"] - self._par["x0"], 0.0, 0.0)
@@ -354,44 +372,41 @@ class NMPCProblem:
 
     # ------------------------------------------------------------------------ 5. solvers
     def _create_solvers(self, cost: Any) -> None:
-        cfg = self.config
-        nlp = {
+        """The NLP, and the backend that solves it (:mod:`planners.nmpc.backends`)."""
+        self._nlp = {
             "x": ca.vertcat(*self._W.exprs),
             "p": ca.vertcat(*self._P.exprs),
             "f": cost,
             "g": ca.vertcat(*self._con.g),
         }
-        opts: dict[str, Any] = {
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.tol": cfg.tol,
-            "ipopt.acceptable_tol": cfg.acceptable_tol,
-            "ipopt.acceptable_iter": cfg.acceptable_iter,
-            "ipopt.constr_viol_tol": cfg.constr_viol_tol,
-            "ipopt.acceptable_constr_viol_tol": cfg.constr_viol_tol,
-            "ipopt.max_iter": cfg.max_iter,
-            "ipopt.linear_solver": "mumps",
-        }
-        if cfg.max_cpu_time is not None:
-            opts["ipopt.max_cpu_time"] = float(cfg.max_cpu_time)
-        for key, value in cfg.ipopt_options.items():
-            opts[key if "." in key else f"ipopt.{key}"] = value
-        self._opts = opts
-        self._nlp = nlp
-        self._solver = ca.nlpsol("raltper_nmpc", "ipopt", nlp, opts)
-        self._solver_warm: Any = None
-        if cfg.warm_start_multipliers:
-            wopts = dict(opts)
-            wopts.update(
-                {
-                    "ipopt.warm_start_init_point": "yes",
-                    "ipopt.warm_start_bound_push": 1e-6,
-                    "ipopt.warm_start_mult_bound_push": 1e-6,
-                    "ipopt.mu_init": 1e-3,
-                }
+        self.backend = make_backend(self)
+
+    def stage_structure(self) -> StageStructure:
+        """The stage sizes of the NLP, for the structure-exploiting solvers.
+
+        Stage ``k`` (0 … N) has its state ``x_k`` (with ``u_last{k}``, 1 ≤ k < N, when the
+        controls are carried) and its controls ``u_k`` plus stage ``k``'s auxiliaries; its
+        rows are the gap-closing dynamics into stage k+1 (``dyn{k}``, ``carry{k}``), then
+        its path constraints. Needs the carried layout (``backend != "ipopt"``): with
+        ``u_{k−1}`` in the cost of stage k the Hessian couples neighbouring stages.
+        """
+        if not self._lifted:
+            raise ValueError(
+                "stage_structure needs the stage-separable layout of the structured backends "
+                "(NMPCConfig.backend 'fatrop' or 'sqp-rti')"
             )
-            self._solver_warm = ca.nlpsol("raltper_nmpc_warm", "ipopt", nlp, wopts)
+        N, wi, gi = self.N, self._w_index, self._g_index
+        starts = [int(wi[f"x{k}"][0]) for k in range(N + 1)] + [self.n_w]
+        nx = [self.nx + (self.nu if 1 <= k < N else 0) for k in range(N + 1)]
+        nu = [starts[k + 1] - starts[k] - nx[k] for k in range(N + 1)]
+        # rows of stage k: from dyn{k} (k < N) to the next stage's dyn; stage N's path rows
+        # start with area{N}
+        first = [int(gi[f"dyn{k}"][0]) for k in range(N)] + [int(gi[f"area{N}"][0]), self.n_g]
+        ng = [first[k + 1] - first[k] - (nx[k + 1] if k < N else 0) for k in range(N + 1)]
+        ng[N] = self.n_g - first[N]
+        if N >= 1:
+            ng[N - 1] = first[N] - first[N - 1] - nx[N]
+        return StageStructure(N, tuple(nx), tuple(nu), tuple(ng))
 
     # ------------------------------------------------------------------------ layout helpers
     def w_slice(self, name: str) -> np.ndarray:
@@ -524,6 +539,8 @@ class NMPCProblem:
             w[self._w_index[f"x{k}"]] = states[k]
         for k in range(self.N):
             w[self._w_index[f"u{k}"]] = controls[k]
+            if self._lifted and k >= 1:
+                w[self._w_index[f"u_last{k}"]] = controls[k - 1]
         for j in range(self._ne):
             slot = ellipses[j] if j < len(ellipses) else None
             for k in range(1, self.N + 1):
@@ -591,43 +608,38 @@ class NMPCProblem:
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
     ) -> PlanResult:
-        """Solve once from the primal guess ``w0`` (and multipliers, when given)."""
-        args: dict[str, Any] = {
-            "x0": w0,
-            "p": p,
-            "lbx": self._lbw,
-            "ubx": self._ubw,
-            "lbg": lbg,
-            "ubg": self._ubg,
-        }
-        solver = self._solver
-        if lam_g0 is not None and lam_x0 is not None and self._solver_warm is not None:
-            args["lam_g0"] = lam_g0
-            args["lam_x0"] = lam_x0
-            solver = self._solver_warm
-        t0 = time.perf_counter()
-        sol = solver(**args)
-        ms = 1e3 * (time.perf_counter() - t0)
-        stats = solver.stats()
-        status = str(stats.get("return_status", "unknown"))
-        w = np.asarray(sol["x"]).ravel()
-        ok = bool(stats.get("success", False)) or status in SUCCESS_STATUSES
-        if not np.all(np.isfinite(w)):
-            ok = False
-        return PlanResult(
-            success=ok,
-            status=status,
-            iterations=int(stats.get("iter_count", -1)),
-            solve_ms=ms,
-            states=self.states_of(w),
-            controls=self.controls_of(w),
-            cost=float(sol["f"]),
-            w=w,
-            lam_g=np.asarray(sol["lam_g"]).ravel(),
-            lam_x=np.asarray(sol["lam_x"]).ravel(),
-            slack=self.slack_of(w) if np.all(np.isfinite(w)) else math.inf,
-            cap_hit=status == CAP_STATUS,
-        )
+        """Solve once from the primal guess ``w0`` (and multipliers, when given), with the
+        configured backend (``NMPCConfig.backend``)."""
+        return self.backend.solve(p, lbg, w0, lam_g0, lam_x0)
+
+    def prepare(
+        self,
+        p: np.ndarray,
+        lbg: np.ndarray,
+        w0: np.ndarray,
+        lam_g0: np.ndarray | None = None,
+        lam_x0: np.ndarray | None = None,
+    ) -> float:
+        """sqp-rti's preparation phase: linearise at ``w0`` before the measurement arrives
+        (``p`` holds the predicted initial state); returns its time (ms)."""
+        backend = self.backend
+        if not isinstance(backend, SqpRtiBackend):
+            raise ValueError(
+                "prepare/feedback split the sqp-rti backend's step; this problem's backend is "
+                f"{self.config.backend!r} (NMPCConfig(backend='sqp-rti'))"
+            )
+        return backend.prepare(p, lbg, w0, lam_g0, lam_x0)
+
+    def feedback(self, x0: np.ndarray) -> PlanResult:
+        """sqp-rti's feedback phase: the QP of the last :meth:`prepare` for the measured
+        initial state ``x0``, and the constraint check of the new iterate."""
+        backend = self.backend
+        if not isinstance(backend, SqpRtiBackend):
+            raise ValueError(
+                "prepare/feedback split the sqp-rti backend's step; this problem's backend is "
+                f"{self.config.backend!r} (NMPCConfig(backend='sqp-rti'))"
+            )
+        return backend.feedback(x0)
 
 
 def _pad_halfspaces(A: np.ndarray, b: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:

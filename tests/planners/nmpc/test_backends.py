@@ -1,0 +1,160 @@
+"""The solver backends: one NLP, the same API; sqp-rti's split and its safeguard."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401
+from planners import RaltperConfig, RaltperPolicy
+from planners.nmpc import BACKENDS, EllipseSlot, NMPCConfig, NMPCProblem
+from planners.nmpc.backends import FatropBackend, IpoptBackend, SqpRtiBackend
+from raltper_gym.dynamics import DifferentialDrive
+from raltper_gym.geometry import Polygon
+
+N = 10
+AREA = Polygon.rectangle(30.0, 8.0, center=(10.0, 0.0))
+GOAL = np.array([12.0, 0.0])
+
+
+def _problem(backend: str, **kw: Any) -> NMPCProblem:
+    cfg = NMPCConfig(horizon=N, n_ellipse_slots=1, backend=backend, **kw)  # type: ignore[arg-type]
+    return NMPCProblem(DifferentialDrive(), Polygon.rectangle(3.0, 2.0), cfg)
+
+
+def _walker(x: float = 5.0, y: float = 0.4) -> EllipseSlot:
+    return EllipseSlot(np.tile([x, y], (N, 1)), np.tile(np.eye(2) * 0.01, (N, 1, 1)), 2.0, 0.35)
+
+
+def _cycle(prob: NMPCProblem, x: np.ndarray, prev: Any = None) -> tuple[Any, ...]:
+    """(p, lbg, w0, lam_g0, lam_x0) of one control cycle, warm from ``prev``."""
+    slots = [_walker()]
+    if prev is None:
+        ref = np.tile(x, (N + 1, 1))
+        ref[:, 0] += 0.15 * np.arange(N + 1)
+        w0 = prob.initial_guess(ref, np.tile([1.5, 0.0], (N, 1)), slots)
+        p, lbg = prob.parameters(x, GOAL, ref, np.zeros(2), AREA, slots)
+        return p, lbg, w0, None, None
+    ref = np.vstack([prev.states[1:], prev.states[-1:]])
+    p, lbg = prob.parameters(x, GOAL, ref, prev.controls[0], AREA, slots)
+    w0 = prob.shift(prev.w, "w")
+    w0[prob.w_slice("x0")] = x
+    return p, lbg, w0, prob.shift(prev.lam_g, "g"), prob.shift(prev.lam_x, "w")
+
+
+def test_every_backend_drives_the_lane_without_collision() -> None:
+    """A short lane episode per backend, through the unchanged planner and policy."""
+    for backend in BACKENDS:
+        env = gym.make("RaltperLane-v0")
+        policy = RaltperPolicy.from_env(env, RaltperConfig(nmpc=NMPCConfig(backend=backend)))
+        obs, _ = env.reset(seed=0)
+        solved = 0
+        for _ in range(200):
+            action, _ = policy.predict(obs)
+            solved += int(policy.last_info[0]["success"])
+            obs, _, term, trunc, info = env.step(action)
+            assert not info["collision"], backend
+            if term or trunc:
+                break
+        assert info["is_success"], backend
+        planner = policy._planners[0]
+        assert planner is not None and planner.problem.config.backend == backend
+        assert solved >= 0.8 * planner.stats["solves"], backend
+
+
+def test_backends_solve_the_same_nlp() -> None:
+    """IPOPT on the base layout and fatrop / sqp-rti on the carried one agree on the plan."""
+    x = np.zeros(3)
+    ref_prob = _problem("ipopt")
+    res = ref_prob.solve(*_cycle(ref_prob, x))
+    assert res.success
+    for backend in ("fatrop", "sqp-rti"):
+        prob = _problem(backend)
+        assert prob.n_w == ref_prob.n_w + 2 * (N - 1)  # u_last1 … u_last{N-1}
+        assert prob.n_p == ref_prob.n_p  # the same parameters
+        st = prob.stage_structure()
+        assert sum(st.nx) + sum(st.nu) == prob.n_w
+        assert sum(st.nx[1:]) + sum(st.ng) == prob.n_g
+        first = prob.solve(*_cycle(prob, x))  # a cold start: fatrop for both
+        assert first.success, (backend, first.status)
+        np.testing.assert_allclose(first.controls, res.controls, atol=2e-3)
+        np.testing.assert_allclose(first.states, res.states, atol=2e-3)
+        for k in range(1, N):  # the carried control is the previous one
+            np.testing.assert_allclose(
+                first.w[prob.w_slice(f"u_last{k}")], first.controls[k - 1], atol=1e-6
+            )
+
+
+def test_sqp_rti_splits_preparation_and_feedback() -> None:
+    prob = _problem("sqp-rti")
+    x = np.zeros(3)
+    prev = prob.solve(*_cycle(prob, x))
+    x = prob.model.step(x, prev.controls[0], 0.1)
+    p, lbg, w0, lam_g0, lam_x0 = _cycle(prob, x, prev)
+    one = prob.solve(p, lbg, w0, lam_g0, lam_x0)
+    assert one.success and one.status == "rti_solved" and one.iterations == 1
+    assert one.prep_ms > 0 and one.feedback_ms > 0
+    assert one.solve_ms == pytest.approx(one.prep_ms + one.feedback_ms)
+    # prepared with a predicted x0 (the plan's x1), fed back the measured one: the same QP
+    predicted = p.copy()
+    predicted[prob._p_index["x0"]] = prev.states[1]
+    prob.prepare(predicted, lbg, w0, lam_g0, lam_x0)
+    split = prob.feedback(x)
+    np.testing.assert_allclose(split.w, one.w, atol=1e-7)
+    with pytest.raises(ValueError, match="sqp-rti"):
+        _problem("ipopt").prepare(p, lbg, w0)
+
+
+def test_sqp_rti_reports_a_failed_qp() -> None:
+    prob = _problem("sqp-rti")
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    x = np.zeros(3)
+    prev = prob.solve(*_cycle(prob, x))
+    real = backend.qp
+
+    class FailingQP:
+        def __call__(self, **kw: Any) -> Any:
+            return real(**kw)
+
+        def stats(self) -> dict[str, Any]:
+            return {"success": False, "return_status": "forced failure"}
+
+    backend.qp = FailingQP()
+    res = prob.solve(*_cycle(prob, x, prev))
+    assert not res.success and not res.feasible
+    assert res.status == "rti_qp_failed"
+
+
+def test_sqp_rti_rejects_an_iterate_that_violates_the_constraints() -> None:
+    """One iteration from a guess far from the dynamics: the step leaves g violated, and the
+    result says so (g evaluated at the returned iterate)."""
+    prob = _problem("sqp-rti", rti_max_iter=1)
+    x = np.zeros(3)
+    prev = prob.solve(*_cycle(prob, x))
+    p, lbg, w0, lam_g0, lam_x0 = _cycle(prob, x, prev)
+    bent = w0.copy()
+    for k in range(1, N + 1):  # a heading error that grows along the plan
+        bent[prob.w_slice(f"x{k}")[2]] += 0.1 * k
+    res = prob.solve(p, lbg, bent, lam_g0, lam_x0)
+    assert not res.success and res.status == "rti_constraints_violated"
+    g = np.asarray(prob.backend._eval(res.w, p)[1]).ravel()  # type: ignore[attr-defined]
+    worst = max(np.max(lbg - g), np.max(g - prob._ubg))
+    assert worst > prob.config.constr_viol_tol
+    # with a budget of further iterations the same start converges
+    more = replace(prob.config, rti_max_iter=4)
+    prob4 = NMPCProblem(prob.model, prob.footprint, more)
+    res4 = prob4.solve(p, lbg, bent, lam_g0, lam_x0)
+    assert res4.success and 1 < res4.iterations <= 4
+
+
+def test_backend_classes_are_chosen_by_name() -> None:
+    kinds = {"ipopt": IpoptBackend, "fatrop": FatropBackend, "sqp-rti": SqpRtiBackend}
+    for name, cls in kinds.items():
+        assert type(_problem(name).backend) is cls
+    with pytest.raises(ValueError, match="stage-separable"):
+        _problem("ipopt").stage_structure()

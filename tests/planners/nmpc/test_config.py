@@ -1,0 +1,37 @@
+"""NMPCConfig: the backend settings are validated with messages that name the fix."""
+
+from __future__ import annotations
+
+import pytest
+
+from planners.nmpc import BACKENDS, QP_SOLVERS, NMPCConfig
+
+
+def test_backend_names_are_checked() -> None:
+    for name in BACKENDS:
+        assert NMPCConfig(backend=name).backend == name  # type: ignore[arg-type]
+    assert NMPCConfig().backend == "ipopt"  # the default until another matches IPOPT
+    with pytest.raises(ValueError, match="ipopt, fatrop, sqp-rti") as err:
+        NMPCConfig(backend="acados")  # type: ignore[arg-type]
+    assert "'acados'" in str(err.value)
+
+
+def test_rti_settings_are_checked() -> None:
+    assert set(QP_SOLVERS) == {"piqp", "hpipm", "osqp"}
+    with pytest.raises(ValueError, match="piqp, hpipm, osqp"):
+        NMPCConfig(qp_solver="qpoases")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="rti_max_iter"):
+        NMPCConfig(rti_max_iter=0)
+    with pytest.raises(ValueError, match="rti_hessian"):
+        NMPCConfig(rti_hessian="bfgs")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="fatrop_mu_init"):
+        NMPCConfig(fatrop_mu_init=0.0)
+
+
+def test_codegen_settings_are_checked() -> None:
+    with pytest.raises(TypeError, match="codegen"):
+        NMPCConfig(codegen="yes")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="codegen_dir"):
+        NMPCConfig(codegen_dir=3)  # type: ignore[arg-type]
+    cfg = NMPCConfig.from_dict({"backend": "sqp-rti", "codegen": True})
+    assert cfg.explicit_fields == {"backend", "codegen"}
