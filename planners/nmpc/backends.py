@@ -355,6 +355,7 @@ class SqpRtiBackend(SolverBackend):
         prep = ca.Function("rti_prep", [w, p, lam], [grad, g, jac, hess])
         evaluate = ca.Function("rti_eval", [w, p], [f, g])
         self._h_sp, self._a_sp = hess.sparsity(), jac.sparsity()
+        self._a_rows = np.asarray(self._a_sp.get_triplet()[0], dtype=int)  # row of each nonzero
         if cfg.codegen:
             key = self._key(cfg.rti_hessian)
             lib = codegen.compiled_library("raltper_rti", [prep, evaluate], key, cfg.codegen_dir)
@@ -482,12 +483,20 @@ class SqpRtiBackend(SolverBackend):
     def _qp_step(self, lin: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         prob = self.problem
         w, g = lin["w"], lin["g"]
+        lba, uba, jac = lin["lbg"] - g, prob._ubg - g, lin["jac"]
+        free = np.isneginf(lba) & np.isposinf(uba)  # the rows of an empty obstacle slot
+        if free.any():
+            # a zero row with bounds ±1, as PIQP would make it (without its warning per call)
+            nz = np.asarray(jac.nonzeros())
+            nz[free[self._a_rows]] = 0.0
+            jac = ca.DM(self._a_sp, nz)
+            lba, uba = np.where(free, -1.0, lba), np.where(free, 1.0, uba)
         sol = self.qp(
             h=lin["hess"],
             g=lin["grad"],
-            a=lin["jac"],
-            lba=lin["lbg"] - g,
-            uba=prob._ubg - g,
+            a=jac,
+            lba=lba,
+            uba=uba,
             lbx=prob._lbw - w,
             ubx=prob._ubw - w,
             lam_a0=lin["lam_g"],

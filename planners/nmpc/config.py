@@ -96,11 +96,11 @@ class NMPCConfig(LayeredConfig):
     qp_solver: QpSolver = "piqp"  #: *build* sqp-rti's QP solver (measured: README)
     #: *build* sqp-rti's Hessian: "gauss-newton" (the cost's, constraint curvature ignored)
     #: or "exact" (the Lagrangian's at the shifted multipliers, eigenvalues clipped per block)
-    rti_hessian: Literal["gauss-newton", "exact"] = "gauss-newton"
+    rti_hessian: Literal["gauss-newton", "exact"] = "exact"
     #: sqp-rti's SQP iterations per control step, at most: the first is the real-time
     #: iteration; the others run only while the iterate violates a constraint by more than
     #: ``constr_viol_tol`` (a deterministic budget, like ``max_iter``)
-    rti_max_iter: int = 3
+    rti_max_iter: int = 5
     fatrop_mu_init: float = 0.1  #: fatrop's initial barrier parameter (it has no dual warm start)
 
     def __post_init__(self) -> None:

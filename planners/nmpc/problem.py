@@ -599,6 +599,28 @@ class NMPCProblem:
                 out[index[a]] = vec[index[b]]
         return out
 
+    def translate(self, source: NMPCProblem, vec: np.ndarray, kind: str) -> np.ndarray:
+        """``vec`` of ``source``'s layout in this problem's (the same NLP, another backend).
+
+        ``kind``: ``"w"`` (a primal vector: ``u_last{k}`` takes ``u_{k−1}``), ``"lam_x"``,
+        ``"lam_g"`` or ``"lbg"`` (the ``carry`` rows, equalities, get 0). Blocks are matched by
+        name, so a problem built for IPOPT can warm-start one built for fatrop and back.
+        """
+        if kind not in ("w", "lam_x", "lam_g", "lbg"):
+            raise ValueError(f"kind must be 'w', 'lam_x', 'lam_g' or 'lbg', got {kind!r}")
+        primal = kind in ("w", "lam_x")
+        mine = self._w_index if primal else self._g_index
+        theirs = source._w_index if primal else source._g_index
+        out = np.zeros(self.n_w if primal else self.n_g)
+        for name, ix in mine.items():
+            if name.endswith("/distance"):
+                continue
+            if name in theirs:
+                out[ix] = vec[theirs[name]]
+            elif kind == "w" and name.startswith("u_last"):
+                out[ix] = vec[theirs[f"u{int(name[6:]) - 1}"]]
+        return out
+
     # ------------------------------------------------------------------------ solve
     def solve(
         self,

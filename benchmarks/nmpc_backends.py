@@ -1,0 +1,435 @@
+"""Solver backends side by side: replayed IPOPT cycles, closed-loop outcomes, scaling.
+
+    python benchmarks/nmpc_backends.py [--lane-seeds 20] [--highway-steps 150] [--quick]
+
+1. **Replay.** Closed loops of RALTPER with IPOPT (the default backend) on RaltperLane-v0
+   (N = 30), the paper's open area (N = 30) and RaltperHighway-v0 (K = 5, its preset) record
+   every cycle's NLP inputs (parameters, bounds, primal and multiplier warm starts). Each
+   cycle is then solved by every backend (the warm starts translated by block name,
+   :meth:`NMPCProblem.translate`), the backends interleaved cycle by cycle in a rotating
+   order, so that all see the same machine load. Per backend: wall ms median / p95 / p99,
+   thread CPU ms median, the solver's success rate, the IPOPT / backend ratio of medians,
+   and max |Δu₀| against IPOPT's plan of the same cycle. sqp-rti also reports its
+   preparation and feedback medians.
+2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
+   area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
+   check of every executed plan (the footprint at each planned pose against each risk
+   ellipse, static obstacle and the drivable area, with :func:`raltper_gym.geometry.distance`).
+3. **Scaling.** N ∈ {10, 20, 40, 80} × walkers ∈ {1, 4, 8} in a 6 m corridor: 15 steps of
+   each backend's own closed loop; median wall ms, success rate.
+
+Markdown tables on stdout (the load average of the machine in the header).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import raltper_gym  # noqa: F401  (registers the env ids)
+from planners import RaltperConfig, RaltperPolicy, make_policy
+from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PlanResult
+from raltper_gym.dynamics import DifferentialDrive
+from raltper_gym.geometry import Disk, Ellipse, Polygon, distance
+
+#: the backends compared: (label, NMPCConfig overrides)
+VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("ipopt", {"backend": "ipopt"}),
+    ("ipopt+codegen", {"backend": "ipopt", "codegen": True}),
+    ("fatrop", {"backend": "fatrop"}),
+    ("fatrop+codegen", {"backend": "fatrop", "codegen": True}),
+    ("sqp-rti", {"backend": "sqp-rti"}),
+    ("sqp-rti+codegen", {"backend": "sqp-rti", "codegen": True}),
+)
+TARGETS = {"lane": (2.0, 8.0), "open area": (4.0, 15.0), "highway K=5": (5.0, math.inf)}
+
+
+def _pct(a: Sequence[float], q: float) -> float:
+    return float(np.percentile(np.asarray(a, dtype=float), q)) if len(a) else math.nan
+
+
+# --------------------------------------------------------------------------- 1. replay
+@dataclass
+class Cycle:
+    """One control cycle's NLP inputs (IPOPT's layout) and IPOPT's result."""
+
+    p: np.ndarray
+    lbg: np.ndarray
+    w0: np.ndarray
+    lam_g0: np.ndarray | None
+    lam_x0: np.ndarray | None
+    result: PlanResult
+
+
+@dataclass
+class Recording:
+    problem: NMPCProblem
+    cycles: list[Cycle] = field(default_factory=list)
+
+
+def record(
+    env: gym.Env[Any, Any], make: Callable[[], Any], seeds: Sequence[int], steps: int
+) -> Recording:
+    """Closed loops with IPOPT; every solve's inputs and result (``NMPCProblem.solve`` is
+    wrapped for the duration, so the first, cold cycle of each episode is recorded too)."""
+    cycles: list[Cycle] = []
+    problems: list[NMPCProblem] = []
+    real = NMPCProblem.solve
+
+    def spy(
+        self: NMPCProblem,
+        p: np.ndarray,
+        lbg: np.ndarray,
+        w0: np.ndarray,
+        lam_g0: np.ndarray | None = None,
+        lam_x0: np.ndarray | None = None,
+    ) -> PlanResult:
+        res = real(self, p, lbg, w0, lam_g0, lam_x0)
+        cycles.append(Cycle(p, lbg, w0, lam_g0, lam_x0, res))
+        if not any(q is self for q in problems):
+            problems.append(self)
+        return res
+
+    NMPCProblem.solve = spy  # type: ignore[method-assign]
+    try:
+        for seed in seeds:
+            obs, _ = env.reset(seed=seed)
+            policy = make()
+            for k in range(steps):
+                action, _ = policy.predict(obs, episode_start=np.array([k == 0]))
+                obs, _, term, trunc, _ = env.step(action)
+                if term or trunc:
+                    break
+    finally:
+        NMPCProblem.solve = real  # type: ignore[method-assign]
+    assert len(problems) == 1, "one NLP per recording"
+    return Recording(problems[0], cycles)
+
+
+def replay(
+    rec: Recording, variants: Sequence[tuple[str, dict[str, Any]]]
+) -> dict[str, dict[str, Any]]:
+    """Every recorded cycle on every variant, interleaved in a rotating order."""
+    base = rec.problem
+    probs = {
+        name: NMPCProblem(base.model, base.footprint, base.config.replace(**kw))
+        for name, kw in variants
+    }
+    out: dict[str, dict[str, Any]] = {
+        name: {"ms": [], "cpu": [], "prep": [], "feedback": [], "ok": [], "du": [], "iters": []}
+        for name in probs
+    }
+    names = list(probs)
+    for i, cyc in enumerate(rec.cycles):
+        order = names[i % len(names) :] + names[: i % len(names)]
+        for name in order:
+            prob = probs[name]
+            w0 = prob.translate(base, cyc.w0, "w")
+            lbg = prob.translate(base, cyc.lbg, "lbg")
+            lam_g = lam_x = None
+            if cyc.lam_g0 is not None and cyc.lam_x0 is not None:
+                lam_g = prob.translate(base, cyc.lam_g0, "lam_g")
+                lam_x = prob.translate(base, cyc.lam_x0, "lam_x")
+            t0 = time.thread_time()
+            res = prob.solve(cyc.p, lbg, w0, lam_g, lam_x)
+            cpu = 1e3 * (time.thread_time() - t0)
+            o = out[name]
+            o["ms"].append(res.solve_ms)
+            o["cpu"].append(cpu)
+            o["prep"].append(res.prep_ms)
+            o["feedback"].append(res.feedback_ms)
+            o["ok"].append(res.success)
+            o["iters"].append(res.iterations)
+            if res.success and cyc.result.success:
+                o["du"].append(float(np.max(np.abs(res.controls[0] - cyc.result.controls[0]))))
+    return out
+
+
+def replay_table(
+    title: str, stats: dict[str, dict[str, Any]], target: tuple[float, float]
+) -> list[str]:
+    ref = float(np.median(stats["ipopt"]["ms"]))
+    ref_cpu = float(np.median(stats["ipopt"]["cpu"]))
+    lines = [
+        f"#### {title}: {len(stats['ipopt']['ms'])} replayed IPOPT cycles "
+        f"(target for the fastest: median ≤ {target[0]:g} ms, p99 ≤ {target[1]:g} ms)",
+        "",
+        "| backend | median ms | p95 ms | p99 ms | CPU median ms | prep / feedback median ms "
+        "| median iters | success | IPOPT / backend (wall, CPU) | max abs Δu₀ vs IPOPT |",
+        "|---|---:|---:|---:|---:|---|---:|---:|---|---:|",
+    ]
+    for name, o in stats.items():
+        med, cpu = float(np.median(o["ms"])), float(np.median(o["cpu"]))
+        split = (
+            f"{np.median(o['prep']):.2f} / {np.median(o['feedback']):.2f}"
+            if name.startswith("sqp-rti")
+            else "–"
+        )
+        du = f"{max(o['du']):.2g}" if o["du"] and name != "ipopt" else "–"
+        lines.append(
+            f"| {name} | {med:.2f} | {_pct(o['ms'], 95):.2f} | {_pct(o['ms'], 99):.2f} | "
+            f"{cpu:.2f} | {split} | {np.median(o['iters']):.0f} | {np.mean(o['ok']):.1%} | "
+            f"{ref / med:.1f}×, {ref_cpu / cpu:.1f}× | {du} |"
+        )
+    return [*lines, ""]
+
+
+# --------------------------------------------------------------------------- 2. closed loop
+def plan_violation(planner: Any, plan: np.ndarray) -> float:
+    """How far (m) the plan's poses 1..N come inside a risk region, static obstacle
+    (d_min − 1e-3 allowed) or outside the drivable area; 0 for a clean plan."""
+    inp = planner.last_inputs
+    sc = planner.scenario
+    body = planner.footprint
+    worst = 0.0
+    for k in range(1, len(plan)):
+        pose = plan[k][:3]
+        if isinstance(body, Disk):
+            ego: Polygon | Disk = Disk(pose[:2], body.radius)
+            corners, inner = np.atleast_2d(pose[:2]), body.radius
+        else:
+            ego = body.transformed(pose)
+            corners, inner = ego.vertices, 0.0
+        worst = max(worst, float(np.max(corners @ sc.drivable.A.T - (sc.drivable.b - inner))))
+        row = k - 1
+        for slot in inp["ellipses"]:
+            if slot is None or row >= len(slot.means):
+                continue
+            S = slot.kappa**2 * slot.covs[row] + 1e-9 * np.eye(2)
+            d = distance(ego, Ellipse(slot.means[row], S))
+            worst = max(worst, slot.d_min - 1e-3 - d)
+        for pslot in inp["polygons"]:
+            if pslot is None or row >= len(pslot.centers):
+                continue
+            c = pslot.centers[row]
+            grow = pslot.kappa * np.sqrt(
+                np.einsum("ij,jk,ik->i", pslot.A, pslot.covs[row], pslot.A)
+            )
+            obst = Polygon.from_halfspaces(pslot.A, pslot.b + pslot.A @ c + grow)
+            worst = max(worst, pslot.d_min - 1e-3 - distance(ego, obst))
+    return max(worst, 0.0)
+
+
+def closed_loop(
+    env_id: str, seeds: Sequence[int], nmpc: dict[str, Any], steps: int = 400
+) -> dict[str, Any]:
+    env = gym.make(env_id)
+    out: dict[str, Any] = {
+        "success": 0,
+        "collision": 0,
+        "episodes": 0,
+        "fallbacks": 0,
+        "solves": 0,
+        "plans": 0,
+        "bad_plans": 0,
+        "worst": 0.0,
+        "ms": [],
+        "steps": [],
+    }
+    for seed in seeds:
+        policy = RaltperPolicy.from_env(env, RaltperConfig(nmpc=NMPCConfig(**nmpc)))
+        obs, _ = env.reset(seed=seed)
+        info: dict[str, Any] = {}
+        for k in range(steps):
+            action, _ = policy.predict(obs, episode_start=np.array([k == 0]))
+            li = policy.last_info[0]
+            planner = policy._planners[0]
+            out["ms"].append(li["solve_ms"])
+            if li["success"]:
+                out["plans"] += 1
+                v = plan_violation(planner, li["plan"])
+                out["worst"] = max(out["worst"], v)
+                out["bad_plans"] += v > 0.0
+            obs, _, term, trunc, info = env.step(action)
+            if term or trunc:
+                break
+        out["steps"].append(k + 1)
+        out["episodes"] += 1
+        out["success"] += bool(info.get("is_success"))
+        out["collision"] += bool(info.get("collision"))
+        st = policy.stats()[0]
+        out["fallbacks"] += st["fallbacks"]
+        out["solves"] += st["solves"]
+    return out
+
+
+# --------------------------------------------------------------------------- 3. scaling
+def scaling(
+    variants: Sequence[tuple[str, dict[str, Any]]],
+    horizons: Sequence[int],
+    counts: Sequence[int],
+    steps: int = 15,
+) -> list[tuple[Any, ...]]:
+    model = DifferentialDrive()
+    fp = Polygon.rectangle(3.0, 2.0)
+    drivable = Polygon.rectangle(80.0, 6.0, center=(35.0, 0.0))
+    rows = []
+    for N in horizons:
+        for n in counts:
+            rng = np.random.default_rng(0)
+            peds = np.column_stack((rng.uniform(8, 40, n), rng.choice([-2.3, 2.3], n)))
+            row: list[Any] = [N, n]
+            for _, kw in variants:
+                prob = NMPCProblem(model, fp, NMPCConfig(horizon=N, n_ellipse_slots=n, **kw))
+                x, goal, prev = np.zeros(3), np.array([60.0, 0.0]), None
+                ms, ok = [], []
+                for k in range(steps):
+                    t_k = (k + 1 + np.arange(N)) * 0.1
+                    slots = [
+                        EllipseSlot(
+                            np.column_stack((p[0] + 0.5 * t_k, np.full(N, p[1]))),
+                            np.array([np.eye(2) * (0.01 + 0.0025 * j) for j in range(1, N + 1)]),
+                            2.146,
+                            0.35,
+                        )
+                        for p in peds
+                    ]
+                    if prev is None:
+                        ref = np.zeros((N + 1, 3))
+                        ref[:, 0] = x[0] + 1.6 * 0.1 * np.arange(N + 1)
+                        p_, lbg = prob.parameters(x, goal, ref, np.zeros(2), drivable, slots)
+                        w0 = prob.initial_guess(ref, np.tile([1.6, 0.0], (N, 1)), slots)
+                        res = prob.solve(p_, lbg, w0)
+                    else:
+                        ref = np.vstack([prev.states[1:], prev.states[-1:]])
+                        p_, lbg = prob.parameters(x, goal, ref, prev.controls[0], drivable, slots)
+                        w0 = prob.shift(prev.w, "w")
+                        w0[prob.w_slice("x0")] = x
+                        res = prob.solve(
+                            p_, lbg, w0, prob.shift(prev.lam_g, "g"), prob.shift(prev.lam_x, "w")
+                        )
+                    if k > 0:  # the cold start is a different solve: leave it out
+                        ms.append(res.solve_ms)
+                        ok.append(res.feasible)
+                    prev = res if res.feasible else None
+                    x = model.step(x, res.controls[0] if res.feasible else np.zeros(2), 0.1)
+                row += [float(np.median(ms)), float(np.mean(ok))]
+            rows.append(tuple(row))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> str:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--lane-seeds", type=int, default=20)
+    ap.add_argument(
+        "--replay-seeds", type=int, default=3, help="lane seeds recorded for the replay"
+    )
+    ap.add_argument("--highway-steps", type=int, default=150)
+    ap.add_argument("--quick", action="store_true", help="fewer seeds, a smaller scaling table")
+    ap.add_argument("--skip", nargs="*", default=(), help="parts to skip: replay closed scaling")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.lane_seeds, args.replay_seeds, args.highway_steps = 3, 1, 60
+    load = os.getloadavg()
+    lines = [
+        f"### NMPC backends ({platform.processor() or platform.machine()}, {os.cpu_count()} "
+        f"cores; load average at start {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f})",
+        "",
+    ]
+    print("\n".join(lines), flush=True)
+
+    def emit(new: list[str]) -> None:
+        lines.extend(new)
+        print("\n".join(new), flush=True)
+
+    if "replay" not in args.skip:
+        cases: list[
+            tuple[str, str, Sequence[int], Callable[[gym.Env[Any, Any]], Callable[[], Any]], int]
+        ] = [
+            (
+                "lane",
+                "RaltperLane-v0",
+                range(args.replay_seeds),
+                lambda e: lambda: RaltperPolicy.from_env(e),
+                400,
+            ),
+            (
+                "open area",
+                "RaltperOpenArea-v0",
+                range(1),
+                lambda e: lambda: RaltperPolicy.from_env(e),
+                400,
+            ),
+        ]
+        try:
+            import highway_env  # noqa: F401
+
+            cases.append(
+                (
+                    "highway K=5",
+                    "RaltperHighway-v0",
+                    range(1),
+                    lambda e: lambda: make_policy("raltper", e),
+                    args.highway_steps,
+                )
+            )
+        except ImportError:
+            emit(["(highway-env not installed: no highway replay)", ""])
+        for label, env_id, seeds, factory, steps in cases:
+            env = (
+                gym.make(env_id, config={"obstacles_count": 5})
+                if "Highway" in env_id
+                else gym.make(env_id)
+            )
+            rec = record(env, factory(env), seeds, steps)
+            emit(replay_table(label, replay(rec, VARIANTS), TARGETS[label]))
+
+    if "closed" not in args.skip:
+        emit(
+            [
+                f"#### Closed loop: lane seeds 0–{args.lane_seeds - 1}, paper open area (seed 0)",
+                "",
+                "| backend | env | success | collisions | fallbacks / solves | solved plans | "
+                "plans failing the exact check | worst excess (m) | median ms | steps |",
+                "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+            ]
+        )
+        for label, kw in VARIANTS:
+            if kw.get("codegen"):
+                continue  # the same functions compiled: the same outcomes
+            for env_id, seeds in (
+                ("RaltperLane-v0", range(args.lane_seeds)),
+                ("RaltperOpenArea-v0", range(1)),
+            ):
+                o = closed_loop(env_id, seeds, kw)
+                emit(
+                    [
+                        f"| {label} | {env_id} | {o['success']}/{o['episodes']} | "
+                        f"{o['collision']} | "
+                        f"{o['fallbacks']}/{o['solves']} | {o['plans']} | {o['bad_plans']} | "
+                        f"{o['worst']:.1e} | {np.median(o['ms']):.2f} | {sum(o['steps'])} |"
+                    ]
+                )
+        emit([""])
+
+    if "scaling" not in args.skip:
+        plain = [(n, kw) for n, kw in VARIANTS if not kw.get("codegen")]
+        horizons, counts = ((10, 20), (1, 4)) if args.quick else ((10, 20, 40, 80), (1, 4, 8))
+        head = " | ".join(f"{n} ms | {n} ok" for n, _ in plain)
+        emit(
+            [
+                "#### Scaling: corridor, walkers as Gaussian ellipses, 14 warm steps per cell",
+                "",
+                f"| N | walkers | {head} |",
+                "|---:|---:|" + "---:|" * (2 * len(plain)),
+            ]
+        )
+        for row in scaling(plain, horizons, counts):
+            cells = " | ".join(
+                f"{row[2 + 2 * i]:.2f} | {row[3 + 2 * i]:.0%}" for i in range(len(plain))
+            )
+            emit([f"| {row[0]} | {row[1]} | {cells} |"])
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
