@@ -25,18 +25,55 @@ from __future__ import annotations
 import math
 import time
 from abc import ABC, abstractmethod
-from typing import TYPE_CHECKING, Any, ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol
 
 import casadi as ca
 import numpy as np
 
 from planners.nmpc import codegen
-from planners.nmpc.config import CAP_STATUS, SUCCESS_STATUSES, PlanResult
+from planners.nmpc.config import CAP_STATUS, SUCCESS_STATUSES, NMPCConfig, PlanResult
 
-if TYPE_CHECKING:
-    from planners.nmpc.problem import NMPCProblem
+__all__ = [
+    "FatropBackend",
+    "IpoptBackend",
+    "SolverBackend",
+    "SqpRtiBackend",
+    "StageStructure",
+    "make_backend",
+]
 
-__all__ = ["FatropBackend", "IpoptBackend", "SolverBackend", "SqpRtiBackend", "make_backend"]
+
+@dataclass(frozen=True)
+class StageStructure:
+    """Stage sizes of the NLP (``N + 1`` stages), as fatrop's and HPIPM's ``N, nx, nu, ng``."""
+
+    N: int
+    nx: tuple[int, ...]  #: states of stage k (the gap-closing rows into it)
+    nu: tuple[int, ...]  #: controls and auxiliaries of stage k (the last stage's too)
+    ng: tuple[int, ...]  #: path constraints of stage k
+
+
+class NMPCProblem(Protocol):
+    """What a backend uses of :class:`planners.nmpc.problem.NMPCProblem` (structurally, so
+    that the problem may import its backends without an import cycle)."""
+
+    config: NMPCConfig
+    n_w: int
+    n_g: int
+    _nlp: dict[str, Any]
+    _lbw: np.ndarray
+    _ubw: np.ndarray
+    _ubg: np.ndarray
+    _p_index: dict[str, slice]
+
+    def stage_structure(self) -> StageStructure: ...
+    def w_slice(self, name: str) -> np.ndarray: ...
+    def g_slice(self, name: str) -> np.ndarray: ...
+    def states_of(self, w: np.ndarray) -> np.ndarray: ...
+    def controls_of(self, w: np.ndarray) -> np.ndarray: ...
+    def slack_of(self, w: np.ndarray) -> float: ...
+
 
 #: the oracle functions an ``nlpsol`` loads from a compiled library
 _ORACLE = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "nlp_grad")

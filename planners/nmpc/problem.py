@@ -40,7 +40,7 @@ from planners.collision import (
     polygon_block,
     polygon_dual_guess,
 )
-from planners.nmpc.backends import SqpRtiBackend, make_backend
+from planners.nmpc.backends import SqpRtiBackend, StageStructure, make_backend
 from planners.nmpc.config import (
     EllipseSlot,
     NMPCConfig,
@@ -80,16 +80,6 @@ class _Body:
             np.asarray(footprint.vertices, float),
             0.0,
         )
-
-
-@dataclass(frozen=True)
-class StageStructure:
-    """Stage sizes of the NLP (``N + 1`` stages), as fatrop's and HPIPM's ``N, nx, nu, ng``."""
-
-    N: int
-    nx: tuple[int, ...]  #: states of stage k (the gap-closing rows into it)
-    nu: tuple[int, ...]  #: controls and auxiliaries of stage k (the last stage's too)
-    ng: tuple[int, ...]  #: path constraints of stage k
 
 
 class _Blocks:

@@ -94,9 +94,10 @@ def test_without_a_compiler_codegen_warns_and_keeps_the_functions(
     with pytest.warns(RuntimeWarning, match="no C compiler"):
         prob = _problem(tmp_path)
     assert prob.backend.codegen_status == "fallback"
-    assert not list(tmp_path.rglob("*.so"))
-    res = _solve(prob)
+    with pytest.warns(RuntimeWarning, match="no C compiler"):  # the cold start's fatrop
+        res = _solve(prob)
     assert res.success
+    assert not list(tmp_path.rglob("*.so"))
 
 
 def test_a_failing_compiler_warns_and_keeps_the_functions(
