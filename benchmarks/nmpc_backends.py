@@ -49,6 +49,11 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("fatrop+codegen", {"backend": "fatrop", "codegen": True}),
     ("sqp-rti", {"backend": "sqp-rti"}),
     ("sqp-rti+codegen", {"backend": "sqp-rti", "codegen": True}),
+    ("sqp-rti gauss-newton", {"backend": "sqp-rti", "rti_hessian": "gauss-newton"}),
+    (
+        "sqp-rti gauss-newton+codegen",
+        {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "codegen": True},
+    ),
 )
 TARGETS = {"lane": (2.0, 8.0), "open area": (4.0, 15.0), "highway K=5": (5.0, math.inf)}
 

@@ -14,7 +14,7 @@ planner does not know which one runs (README "Solver backends"):
   measured state arrives (:meth:`~SqpRtiBackend.feedback`), then check the new iterate: a
   failed QP, or a constraint violated by more than ``constr_viol_tol`` at the iterate (g
   evaluated there), after ``rti_max_iter`` iterations, gives ``success=False``, so the
-  planner's fallback runs. A cold start (no multipliers) is solved to convergence by fatrop.
+  planner's fallback runs. A cold start (no multipliers) is solved to convergence by IPOPT.
 
 With ``NMPCConfig.codegen`` each backend compiles its functions to C once
 (:mod:`planners.nmpc.codegen`) and loads them from the cache afterwards.
@@ -162,7 +162,8 @@ class IpoptBackend(SolverBackend):
 
     name = "ipopt"
 
-    def __init__(self, problem: NMPCProblem) -> None:
+    def __init__(self, problem: NMPCProblem, *, warm: bool = True) -> None:
+        """``warm=False``: only the cold instance (sqp-rti's cold starts)."""
         super().__init__(problem)
         cfg = self.config
         opts: dict[str, Any] = {
@@ -186,7 +187,7 @@ class IpoptBackend(SolverBackend):
         self.solver = ca.nlpsol("raltper_nmpc", "ipopt", nlp, opts)
         self.solver_warm: Any = None
         wopts = dict(opts)
-        if cfg.warm_start_multipliers:
+        if cfg.warm_start_multipliers and warm:
             wopts.update(
                 {
                     "ipopt.warm_start_init_point": "yes",
@@ -410,7 +411,7 @@ class SqpRtiBackend(SolverBackend):
         self._init_rows = problem.g_slice("init")
         self._x0_cols = problem.w_slice("x0")
         self._p_x0 = problem._p_index["x0"]
-        self._cold: FatropBackend | None = None
+        self._cold: IpoptBackend | None = None
         self._prepared: dict[str, Any] | None = None
 
     def _qp_solver(self) -> Any:
@@ -564,8 +565,9 @@ class SqpRtiBackend(SolverBackend):
     ) -> PlanResult:
         if lam_g0 is None or lam_x0 is None:
             # a cold start: no previous solution to iterate from, so solve to convergence
+            # (IPOPT: fatrop failed 299 of 300 cold starts in the paper open area)
             if self._cold is None:
-                self._cold = FatropBackend(self.problem)
+                self._cold = IpoptBackend(self.problem, warm=False)
             return self._cold.solve(p, lbg, w0)
         self.prepare(p, lbg, w0, lam_g0, lam_x0)
         return self.feedback()

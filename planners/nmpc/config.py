@@ -84,7 +84,7 @@ class NMPCConfig(LayeredConfig):
     #: *build* the solver (README "Solver backends"): "ipopt" (IPOPT + MUMPS, the reference),
     #: "fatrop" (structure-exploiting interior point, the same tolerances and ``max_iter``)
     #: or "sqp-rti" (one SQP iteration per control step from the shifted previous solution,
-    #: QP by ``qp_solver``; a cold start, without multipliers, is solved by fatrop). The two
+    #: QP by ``qp_solver``; a cold start, without multipliers, is solved by IPOPT). The two
     #: structured backends carry ``u_{k-1}`` as a state (``u_last{k}``), an exact
     #: reformulation that makes the cost stage-separable
     backend: Backend = "ipopt"

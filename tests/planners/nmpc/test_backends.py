@@ -79,7 +79,7 @@ def test_backends_solve_the_same_nlp() -> None:
         st = prob.stage_structure()
         assert sum(st.nx) + sum(st.nu) == prob.n_w
         assert sum(st.nx[1:]) + sum(st.ng) == prob.n_g
-        first = prob.solve(*_cycle(prob, x))  # a cold start: fatrop for both
+        first = prob.solve(*_cycle(prob, x))  # a cold start (sqp-rti: IPOPT on its layout)
         assert first.success, (backend, first.status)
         np.testing.assert_allclose(first.controls, res.controls, atol=2e-3)
         np.testing.assert_allclose(first.states, res.states, atol=2e-3)

@@ -94,7 +94,7 @@ def test_without_a_compiler_codegen_warns_and_keeps_the_functions(
     with pytest.warns(RuntimeWarning, match="no C compiler"):
         prob = _problem(tmp_path)
     assert prob.backend.codegen_status == "fallback"
-    with pytest.warns(RuntimeWarning, match="no C compiler"):  # the cold start's fatrop
+    with pytest.warns(RuntimeWarning, match="no C compiler"):  # the cold start's IPOPT
         res = _solve(prob)
     assert res.success
     assert not list(tmp_path.rglob("*.so"))
