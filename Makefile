@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	# the CPU build of torch first (a plain `torch` would pull a multi-GB CUDA build)
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e ".[rl,highway,ray,dev,notebooks]"
+	$(PY) -m pip install -q -e ".[rl,highway,ray,video,zoo,dev,notebooks]"
 	touch $(STAMP)
 
 install: $(STAMP)

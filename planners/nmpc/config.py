@@ -71,6 +71,12 @@ class NMPCConfig(LayeredConfig):
     #: ρ, the exact penalty per metre of slack (cost units per m); larger than any constraint
     #: multiplier of a feasible problem, so the slack is zero whenever a feasible plan exists
     slack_penalty: float = 1e4
+    #: *build* the drivable-area slacks cost this many times ρ (> 1: a plan that cannot meet
+    #: both gives up the risk margin before the drivable area). 1 by default: a larger weight
+    #: worsens the NLP's scaling (fatrop and sqp-rti then stop at visibly different points
+    #: than IPOPT), and the planner never executes a soft plan that leaves the drivable area
+    #: anyway (docs/math.md 8)
+    drivable_slack_factor: float = 1.0
     drivable_margin: float = 0.02  #: corners keep this far inside the drivable area (m)
     tol: float = 1e-4  #: IPOPT tol
     acceptable_tol: float = 1e-3  #: IPOPT acceptable_tol
@@ -115,6 +121,10 @@ class NMPCConfig(LayeredConfig):
             raise ValueError("polygon_faces must be >= 3 and drivable_faces >= 1")
         if not self.slack_penalty > 0:
             raise ValueError(f"slack_penalty must be > 0, got {self.slack_penalty}")
+        if not self.drivable_slack_factor >= 1:
+            raise ValueError(
+                f"drivable_slack_factor must be >= 1, got {self.drivable_slack_factor}"
+            )
         if self.max_cpu_time is not None and not self.max_cpu_time > 0:
             raise ValueError(f"max_cpu_time must be > 0 s or None, got {self.max_cpu_time}")
         if int(self.max_iter) < 1:

@@ -230,7 +230,8 @@ class NMPCProblem:
 
     # ------------------------------------------------------------------------ 3. cost
     def _build_cost(self) -> Any:
-        """``J = α₁ Σ‖x_k − P_k‖² + α₂ Σ‖p_k − s_G‖² + α₃ (Σ‖u_k‖² + Σ‖Δu_k‖²) + ρ Σ s``."""
+        """``J = α₁ Σ‖x_k − P_k‖² + α₂ Σ‖p_k − s_G‖² + α₃ (Σ‖u_k‖² + Σ‖Δu_k‖²) + ρ Σ s``
+        (the drivable-area slacks weighted ``drivable_slack_factor`` times more)."""
         N, par, var = self.N, self._par, self._var
         w = par["weights"]
         w_ref, w_goal, w_u, w_du, rho = (w[i] for i in range(len(_WEIGHTS)))
@@ -249,8 +250,9 @@ class NMPCProblem:
             last = u_prev if k == 0 else var[f"u_last{k}" if self._lifted else f"u{k - 1}"]
             du = (var[f"u{k}"] - last) * scale
             J += w_du * ca.dot(du, du)
+        area = self.config.drivable_slack_factor
         for name in self._slack_names:
-            J += rho * var[name]
+            J += (area * rho if name.startswith("s_area") else rho) * var[name]
         return J
 
     # ------------------------------------------------------------------------ 4. constraints
