@@ -65,9 +65,11 @@ class NominalMPCPolicy(RaltperPolicy):
     defining_fields = MappingProxyType({"risk_aware": False, "nominal_margin": 0.0})
 
 
-#: the default fixed inflation (m) of :class:`NominalMarginPolicy`, chosen by the sweep in
-#: ``benchmarks/nominal_margin_sweep.py`` on the paper lane
-NOMINAL_MARGIN_M = 0.3
+#: the default fixed inflation (m) of :class:`NominalMarginPolicy`: the smallest buffer with
+#: no collision in ``benchmarks/nominal_margin_sweep.py`` on the paper lane (seeds 0-29:
+#: 0 m collided 30/30, 0.1 m 8/30, 0.2 m 0/30 with 30/30 successes in 15.2 s on average,
+#: 0.3 m and 0.4 m 0/30 but slower, 18.6 s and 26.1 s)
+NOMINAL_MARGIN_M = 0.2
 
 
 class NominalMarginPolicy(RaltperPolicy):
