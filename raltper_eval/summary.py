@@ -1,6 +1,6 @@
 """Aggregation: rows of ``episodes.csv`` to the per-policy summary of ``summary.json``.
 
-Keys come in a stable order (:data:`POLICY_KEYS`): API.md's ten first, then the others. Rates
+Keys come in a stable order (:data:`POLICY_KEYS`): docs/api.md's ten first, then the others. Rates
 are over all episodes (an episode that raised counts as neither a success nor a collision);
 ``*_ci95`` are 95 % Clopper–Pearson intervals (:func:`raltper_gym.metrics.clopper_pearson`).
 Seeds that draw the same world (``world`` column) are not independent trials: when a policy's
@@ -23,7 +23,7 @@ from raltper_gym.metrics import clopper_pearson
 
 __all__ = ["API_KEYS", "POLICY_KEYS", "TOP_KEYS", "percentile", "policy_summary", "summarize"]
 
-#: the per-policy keys of API.md, in its order
+#: the per-policy keys of docs/api.md, in its order
 API_KEYS = (
     "success_rate",
     "collision_rate",
@@ -76,7 +76,7 @@ POLICY_KEYS = (
     "alpha",
     "note",
 )
-#: top-level keys of ``summary.json``, in order (API.md's four first; the rest when present)
+#: top-level keys of ``summary.json``, in order (docs/api.md's four first; the rest when present)
 TOP_KEYS = ("env", "seed", "episodes", "policies", "realtime", "interrupted", "notes")
 
 

@@ -67,7 +67,7 @@ def test_evaluate_writes_csv_json_plots_matching_a_hand_run(env_id: str, tmp_pat
     assert (summary["env"], summary["seed"], summary["episodes"]) == (env_id, 4, 3)
     assert list(summary["policies"]) == ["astar", "random"]
     for s in summary["policies"].values():
-        assert tuple(s)[: len(API_KEYS)] == API_KEYS  # API.md's keys first, in its order
+        assert tuple(s)[: len(API_KEYS)] == API_KEYS  # docs/api.md's keys first, in its order
         assert [k for k in POLICY_KEYS if k in s] == list(s)  # then the documented order
         assert len(s["collision_rate_ci95"]) == 2
         assert s["solve_ms_p50"] is None and s["solver_failures"] == 0  # no NMPC here
