@@ -305,8 +305,7 @@ class RaltperPlanner:
             return None
         self._stored = after
         self._u_prev = proposal.copy()
-        self._prev = None  # the next solve starts from the path, not from a plan not followed
-        self._seed_from_path = True
+        self._prev = None  # a next solve starts from the path reference, not a plan not followed
         plan = np.vstack([x0, after.states])
         controls = np.vstack([proposal[None], after.controls])
         info = self._info(None, obstacles, plan, controls, "proposal")
