@@ -37,6 +37,7 @@ __all__ = [
 ]
 
 _TOL = 1e-3  # m, slack of the exact check against the NLP's own tolerance
+_AREA_TOL = 1e-6  # m, the envs' tolerance for a footprint corner outside the drivable area
 _FAR = 1.0  # m: a pair whose bounding circles leave this margin gets no exact distance
 
 
@@ -115,7 +116,9 @@ class SafetyCheck:
         hard: int | None = None
         for k, x in enumerate(np.asarray(states, dtype=float)):
             ego, corners, inner = self._body(x[:3])
-            margins = [float(np.min(area.b - inner - corners @ area.A.T))]
+            # the drivable area is checked to the env's own tolerance (1e-6 m), not _TOL: a
+            # corner 1 mm outside already ends an episode
+            margins = [float(np.min(area.b - inner - corners @ area.A.T)) - _TOL + _AREA_TOL]
             for shape, (c, r) in zip(self._static, self._static_circles, strict=True):
                 lower = float(np.hypot(x[0] - c[0], x[1] - c[1])) - r - self._reach
                 if lower - self.static_margin > _FAR:

@@ -131,7 +131,8 @@ def test_bounding_circles_never_change_the_verdict() -> None:
         margins = []
         for x in states:
             ego = sc.footprint.transformed(x)
-            m = [float(np.min(sc.drivable.b - ego.vertices @ sc.drivable.A.T))]
+            # the drivable area to the envs' 1e-6 m (the others to 1e-3 m, below)
+            m = [float(np.min(sc.drivable.b - ego.vertices @ sc.drivable.A.T)) - 1e-3 + 1e-6]
             m += [distance(ego, s) - 0.05 for s in sc.static_obstacles]
             m.append(
                 distance(ego, Ellipse(walker.means[0], 4.0 * walker.covs[0] + 1e-9 * np.eye(2)))
@@ -144,3 +145,14 @@ def test_bounding_circles_never_change_the_verdict() -> None:
         bad = [k + 1 for k, m in enumerate(margins) if m < -1e-3]
         assert fast.ok == (not bad)
         assert fast.first_violation == (bad[0] if bad else None)
+
+
+def test_a_corner_a_millimetre_off_the_lane_fails_the_check() -> None:
+    """The drivable area is checked to the envs' own tolerance: a corner 0.5 mm outside
+    ends an episode, so it must not pass (the other margins keep the NLP's 1 mm slack)."""
+    sc = lane_scenario(lane_width=3.0, lane_length=40.0)
+    check = SafetyCheck(sc, sc.footprint, static_margin=0.05)
+    inside = np.array([[5.0, 1.5 - 1.0 - 1e-4, 0.0]])  # corners 0.1 mm inside the lane edge
+    outside = np.array([[5.0, 1.5 - 1.0 + 5e-4, 0.0]])  # 0.5 mm outside
+    assert check.check(inside, None).ok
+    assert not check.check(outside, None).ok
