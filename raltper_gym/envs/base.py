@@ -113,8 +113,25 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise ValueError(f"config['alpha'] must lie in (0, 1), got {cfg['alpha']!r}")
         self._validate_observation(cfg)
 
-    def _validate_detection(self, cfg: dict[str, Any]) -> None:
-        """Check ``detection_range`` (envs with dynamic obstacles have it)."""
+    @classmethod
+    def _walker_config(cls) -> dict[str, Any]:
+        """The keys of every env with walkers: their noise and late detection."""
+        return {
+            "process_noise_std": 0.05,  # m per step and coordinate
+            "measurement_noise_std": 0.1,  # m per coordinate
+            "detection_range": None,  # m: a walker is observed within it; None: always
+        }
+
+    @classmethod
+    def optional_config_types(cls) -> dict[str, type]:
+        defaults = cls.default_config()
+        return {"detection_range": float} if "detection_range" in defaults else {}
+
+    def _validate_walkers(self, cfg: dict[str, Any]) -> None:
+        """Check the :meth:`_walker_config` keys: noise stds >= 0, ``detection_range`` > 0."""
+        for key in ("process_noise_std", "measurement_noise_std"):
+            if float(cfg[key]) < 0:
+                raise ValueError(f"config[{key!r}] must be >= 0, got {cfg[key]!r}")
         r = cfg.get("detection_range")
         if r is not None and not float(r) > 0:
             raise ValueError(

@@ -35,22 +35,14 @@ class LaneBaseEnv(RaltperEnv):
                 "lane_length": 40.0,  # m, lane runs from x = -5 to lane_length
                 "goal_distance": 30.0,  # m ahead of the start
                 "pedestrian_radius": 0.3,  # m
-                "process_noise_std": 0.05,  # m per step and coordinate
-                "measurement_noise_std": 0.1,  # m per coordinate
-                "detection_range": None,  # m: a pedestrian is observed within it; None: always
+                **cls._walker_config(),
             }
         )
         return cfg
 
-    @classmethod
-    def optional_config_types(cls) -> dict[str, type]:
-        return {"detection_range": float}
-
     def _validate(self, cfg: dict[str, Any]) -> None:
         super()._validate(cfg)
-        for key in ("process_noise_std", "measurement_noise_std"):
-            if float(cfg[key]) < 0:
-                raise ValueError(f"config[{key!r}] must be >= 0, got {cfg[key]!r}")
+        self._validate_walkers(cfg)
         if float(cfg["pedestrian_radius"]) <= 0:
             raise ValueError("config['pedestrian_radius'] must be > 0")
         if float(cfg["lane_width"]) <= float(cfg["ego_width"]):
@@ -65,7 +57,6 @@ class LaneBaseEnv(RaltperEnv):
                 f"goal_distance = {g} m lies outside the lane (0, lane_length - ego_length/2]; "
                 "increase lane_length or reduce goal_distance"
             )
-        self._validate_detection(cfg)
 
     def _validate_pedestrians(self, cfg: dict[str, Any]) -> None:
         """Checks of the env's own pedestrian keys (between the lane's and the goal's)."""

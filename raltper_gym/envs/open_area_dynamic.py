@@ -139,16 +139,10 @@ class OpenAreaDynamicEnv(OpenAreaBaseEnv):
                 "walker_speed": [0.5, 1.2],  # m/s, speeds drawn uniformly
                 "walker_start_time": [0.0, 4.0],  # s, set-off times drawn uniformly
                 "walker_radius": 0.3,  # m
-                "process_noise_std": 0.05,  # m per step and coordinate
-                "measurement_noise_std": 0.1,  # m per coordinate
-                "detection_range": None,  # m: a walker is observed within it; None: always
+                **cls._walker_config(),
             }
         )
         return cfg
-
-    @classmethod
-    def optional_config_types(cls) -> dict[str, type]:
-        return {"detection_range": float}
 
     def _validate(self, cfg: dict[str, Any]) -> None:
         super()._validate(cfg)
@@ -166,10 +160,7 @@ class OpenAreaDynamicEnv(OpenAreaBaseEnv):
                 )
         if float(cfg["walker_radius"]) <= 0:
             raise ValueError("config['walker_radius'] must be > 0")
-        for key in ("process_noise_std", "measurement_noise_std"):
-            if float(cfg[key]) < 0:
-                raise ValueError(f"config[{key!r}] must be >= 0, got {cfg[key]!r}")
-        self._validate_detection(cfg)
+        self._validate_walkers(cfg)
 
     def _make_scenario(self, rng: np.random.Generator) -> Scenario:
         cfg = self.config
