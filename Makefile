@@ -26,7 +26,8 @@ lint: $(STAMP)
 	$(VENV)/bin/lint-imports --no-cache
 
 test: lint
-	$(PY) -m pytest
+	# one worker per core (pytest-xdist); pytest's exit 5 (no test ran) fails make
+	$(PY) -m pytest -n auto
 
 demo: $(STAMP)
 	$(VENV)/bin/raltper demo
