@@ -59,8 +59,9 @@ def make_policy(
     planner preset for the MPC names (:data:`MPC_POLICIES`) and for the shield of the
     ``shielded:`` names; the name's defining fields are fixed on top. The other policies take
     no MPC settings (``config`` is not used by them). ``ppo`` / ``sac`` / ``ppo-lag`` load the
-    model shipped for the env; ``ALGO:PATH`` a saved model (``MultiInputPolicy`` or flattened
-    ``MlpPolicy``); ``shielded:ALGO[:PATH]`` that agent filtered by RALTPER
+    model shipped for the env and its layout (:func:`planners.rl.pretrained_path`);
+    ``ALGO:PATH`` a saved model (``MultiInputPolicy`` or flattened ``MlpPolicy``);
+    ``shielded:ALGO[:PATH]`` that agent filtered by RALTPER
     (:class:`planners.rl.ShieldedPolicy`). The env must produce the agent's observation
     (:func:`planners.rl.observation_config`). Raises ``ValueError`` for an unknown name or
     setting, ``FileNotFoundError`` for a missing model.
@@ -77,13 +78,14 @@ def make_policy(
 
         path = agent.path
         if path is None:
-            env_id = env_view(env).env_id
+            view = env_view(env)
+            env_id = view.env_id
             if env_id is None:
                 raise ValueError(
                     f"cannot tell the env id (env.spec is None) to find the shipped "
                     f"{agent.algo} model; pass {agent.algo}:PATH instead"
                 )
-            path = str(pretrained_path(agent.algo, env_id))
+            path = str(pretrained_path(agent.algo, env_id, view.config))
         if agent.shielded:
             return ShieldedPolicy.from_env(env, agent.algo, path, config)
         return SB3Policy.from_env(env, agent.algo, path)

@@ -401,7 +401,8 @@ def _demo(args: argparse.Namespace) -> int:
     for note in notes:
         out.print(f"note: {note}")
     for res in results:
-        print_summary(res.summary, out=out, title=f"{res.env_id} ({res.wall_s:.0f} s)")
+        where = res.out.name if res.out is not None else res.env_id  # the setting's folder
+        print_summary(res.summary, out=out, title=f"{where} ({res.wall_s:.0f} s)")
     out.print(f"plots under {args.out}/<env>/; frames and animation: {', '.join(map(str, files))}")
     out.print(f"demo finished in {time.perf_counter() - t0:.0f} s")
     return 0

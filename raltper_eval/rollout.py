@@ -150,7 +150,7 @@ def policy_env_config(
     the env config sets differently raises ``ValueError``."""
     from planners.rl import observation_config
 
-    needs = observation_config(policy_name, env_id)
+    needs = observation_config(policy_name, env_id, env_config)
     if not needs:
         return env_config
     cfg = dict(env_config or {})

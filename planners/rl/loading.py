@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -65,18 +66,26 @@ def algo_class(algo: str) -> Any:
     return sb3.PPO if algo == "ppo" else sb3.SAC
 
 
-def pretrained_path(algo: str, env_id: str) -> Path:
-    """The shipped model of ``algo`` for ``env_id`` (package data ``planners/models``)."""
+def pretrained_path(algo: str, env_id: str, env_config: Mapping[str, Any] | None = None) -> Path:
+    """The shipped model of ``algo`` for ``env_id`` (package data ``planners/models``):
+    ``{algo}_{env_id}.layout-{layout}.zip`` when ``env_config`` names a ``layout`` and such a
+    model ships (e.g. the open area's random layouts), else ``{algo}_{env_id}.zip``."""
     if algo not in RL_ALGOS:
         raise ValueError(f"algo must be one of {', '.join(RL_ALGOS)}, got {algo!r}")
-    path = Path(str(resources.files("planners") / "models" / f"{algo}_{env_id}.zip"))
-    if not path.exists():
-        raise FileNotFoundError(
-            f"no pretrained {algo} model for {env_id} ships with this package; train one with "
-            f"`raltper train --algo {algo} --env {env_id} --timesteps 200000 --seed 0 --out "
-            f"{algo}.zip` and pass --policy {algo}:{algo}.zip"
-        )
-    return path
+    folder = resources.files("planners") / "models"
+    names = [f"{algo}_{env_id}.zip"]
+    layout = (env_config or {}).get("layout")
+    if layout:
+        names.insert(0, f"{algo}_{env_id}.layout-{layout}.zip")
+    for name in names:
+        path = Path(str(folder / name))
+        if path.exists():
+            return path
+    raise FileNotFoundError(
+        f"no pretrained {algo} model for {env_id} ships with this package; train one with "
+        f"`raltper train --algo {algo} --env {env_id} --timesteps 200000 --seed 0 --out "
+        f"{algo}.zip` and pass --policy {algo}:{algo}.zip"
+    )
 
 
 def _zip_path(path: str | Path) -> Path:
@@ -180,12 +189,15 @@ def _zoo_observation(path: Path) -> dict[str, Any] | None:
     return dict(obs) if isinstance(obs, dict) else {}
 
 
-def observation_config(name: str, env_id: str) -> dict[str, Any]:
+def observation_config(
+    name: str, env_id: str, env_config: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """The ``config["observation"]`` entries the policy ``name`` needs on ``env_id``: an
     agent's (its JSON record's env config; for an rl_zoo3 model the ``env_kwargs`` of the
     ``config.yml`` rl_zoo3 saved beside it; else what its saved Dict observation space says:
     the number of ``ranges`` and their ``max_range``); ``{}`` for every other policy and for
-    a model that cannot be read (loading it then names the problem)."""
+    a model that cannot be read (loading it then names the problem). ``env_config`` picks
+    the shipped model of a layout (:func:`pretrained_path`)."""
     parsed = parse_agent_name(name)
     if parsed is None:
         return {}

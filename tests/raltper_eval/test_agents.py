@@ -201,3 +201,34 @@ def test_the_shipped_agents_make_their_envs_from_the_plain_id() -> None:
         assert isinstance(env.observation_space, gym.spaces.Dict)
         if needs.get("ranges"):
             assert env.observation_space["ranges"].shape == (needs["ranges"],)
+
+
+def test_the_study_table_figure_and_merged_parts(tmp_path: Path) -> None:
+    from raltper_eval.demo import merge_results, plot_study, run_study, study_rows
+
+    settings = {"lane": (LANE, {"max_steps": 6}, "lane")}
+    notes: list[str] = []
+    a = run_study(
+        tmp_path / "a", 2, 1, policies=["random", "nominal-margin"], settings=settings, notes=notes
+    )
+    b = run_study(
+        tmp_path / "b",
+        2,
+        1,
+        policies=["astar", "ppo:/nonexistent.zip"],
+        settings=settings,
+        notes=notes,
+    )
+    assert notes and "ppo:/nonexistent.zip" in notes[0]  # skipped, with the reason
+    merged = merge_results(a, b)
+    rows = study_rows(merged)
+    assert [r["policy"] for r in rows] == ["random", "nominal-margin", "astar"]
+    assert len(merged["lane"].rows) == 6
+    for r in rows:
+        assert r["n"] == 2 and 0 <= r["success_ci95"][0] <= r["success"] <= r["success_ci95"][1]
+        assert r["compute_ms_p50"] > 0
+    png = plot_study(merged, tmp_path / "study.png")
+    assert png.stat().st_size > 10_000
+    c = run_study(tmp_path / "c", 1, 1, policies=["random"], settings=settings)
+    with pytest.raises(ValueError, match="different seeds"):
+        merge_results(a, c)

@@ -123,3 +123,21 @@ def test_the_observation_config_comes_from_the_record_else_from_the_model(
     assert observation_config(f"ppo:{bare}", LANE) == {"ranges": 8, "max_range": 10.0}
     for name in ("raltper", "astar", "random", "nominal", f"ppo:{tmp_path / 'none.zip'}"):
         assert observation_config(name, LANE) == {}
+
+
+def test_a_layout_picks_its_own_shipped_model_where_one_ships(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from planners.rl import loading
+
+    (tmp_path / "models").mkdir()
+    for name in ("ppo_RaltperOpenArea-v0.zip", "ppo_RaltperOpenArea-v0.layout-random.zip"):
+        (tmp_path / "models" / name).write_bytes(b"")
+    monkeypatch.setattr(loading.resources, "files", lambda package: tmp_path)
+    oa = "RaltperOpenArea-v0"
+    assert pretrained_path("ppo", oa).name == "ppo_RaltperOpenArea-v0.zip"
+    assert pretrained_path("ppo", oa, {"layout": "paper"}).name == "ppo_RaltperOpenArea-v0.zip"
+    random = pretrained_path("ppo", oa, {"layout": "random"})
+    assert random.name == "ppo_RaltperOpenArea-v0.layout-random.zip"
+    with pytest.raises(FileNotFoundError, match="no pretrained sac model"):
+        pretrained_path("sac", oa, {"layout": "random"})
