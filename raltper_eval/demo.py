@@ -194,15 +194,16 @@ def plot_study(results: Mapping[str, EvaluationResult], path: str | Path) -> Pat
     for j, label in enumerate(labels):
         mine = [r for r in rows if r["setting"] == label]
         ax = axes[0, j]
-        for r in mine:
+        for k, r in enumerate(mine):  # side by side where points coincide
             x, y = r["collision"], r["success"]
             (xl, xh), (yl, yh) = r["collision_ci95"], r["success_ci95"]
+            dx = 0.012 * (k - (len(mine) - 1) / 2)
             ax.errorbar(
-                [x],
+                [x + dx],
                 [y],
                 xerr=[[x - xl], [xh - x]],
                 yerr=[[y - yl], [yh - y]],
-                fmt="o",
+                fmt="osD^vPX"[names.index(r["policy"]) % 7],
                 color=color[r["policy"]],
                 capsize=3,
                 ms=7,
