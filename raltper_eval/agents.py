@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from raltper_eval.rollout import run_episode
-from raltper_gym.metrics import clopper_pearson
+from raltper_eval.summary import policy_summary
 
 __all__ = [
     "EVAL_SEEDS",
@@ -89,21 +89,19 @@ def evaluate_agent(
     if errors:
         raise ValueError(f"{policy} raised in {len(errors)} episode(s), e.g. {errors[0]}")
     keys = ("success", "collision", "steps", "path_length_m", "min_clearance_m", "cost")
-    n = len(rows)
-    k_success = sum(bool(r["success"]) for r in rows)
-    k_collision = sum(bool(r["collision"]) for r in rows)
-    worlds = {str(r["world"]) for r in rows}
+    summ = policy_summary(rows)  # the harness's rule: intervals over worlds when seeds repeat
     return {
-        "seeds": [int(s) for s in seeds],
+        "seeds": [int(x) for x in seeds],
         "env_config": dict(env_config or {}),
-        "episodes": [{k: rows[i].get(k) for k in keys} for i in range(n)],
-        "success_rate": k_success / n,
-        "success_rate_ci95": list(clopper_pearson(k_success, n)),
-        "collision_rate": k_collision / n,
-        "collision_rate_ci95": list(clopper_pearson(k_collision, n)),
+        "episodes": [{k: r.get(k) for k in keys} for r in rows],
+        "success_rate": float(summ["success_rate"]),
+        "success_rate_ci95": list(summ["success_rate_ci95"]),
+        "collision_rate": float(summ["collision_rate"]),
+        "collision_rate_ci95": list(summ["collision_rate_ci95"]),
+        "ci95_basis": summ["ci95_basis"],
         "mean_episode_cost": float(np.mean([float(r["cost"]) for r in rows])),
         "mean_time_to_goal_s": _mean([r["time_to_goal_s"] for r in rows if r["success"]]),
-        "distinct_worlds": len(worlds),
+        "distinct_worlds": int(summ["distinct_worlds"]),
     }
 
 

@@ -151,6 +151,11 @@ def test_evaluate_agent_records_intervals_and_refuses_episodes_that_raised(
         evaluate_agent(
             "ppo", tiny["dict"], LANE, (1000,), env_config={"observation": {"ranges": 4}}
         )
+    paper = evaluate_agent(
+        "ppo", tiny["dict"], "RaltperOpenArea-v0", (1000, 1001), env_config={"max_steps": 3}
+    )
+    assert paper["distinct_worlds"] == 1 and paper["ci95_basis"] == "worlds"
+    assert paper["collision_rate_ci95"][1] > 0.9  # one world: one trial
     assert setting_label({"layout": "random"}) == "layout=random"
     assert setting_label(None) == "default"
 
