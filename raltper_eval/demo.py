@@ -81,7 +81,7 @@ def study_policies(
 
 def run_study(
     out: str | Path,
-    episodes: int = 50,
+    episodes: int | Mapping[str, int] = 50,
     workers: int | None = None,
     *,
     policies: Sequence[str] = STUDY_POLICIES,
@@ -91,18 +91,23 @@ def run_study(
     seed: int = 0,
 ) -> dict[str, EvaluationResult]:
     """Evaluate ``policies`` in every setting on seeds ``seed .. seed + episodes - 1``
-    (output under ``out/<folder>``, replaced on a rerun); returns the results by label.
-    ``progress(label, total)`` returns a per-setting ``callback`` for :func:`evaluate`."""
-    if int(episodes) < 1:
-        raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    (``episodes``: one count, or one per setting label) with output under ``out/<folder>``,
+    replaced on a rerun; returns the results by label. ``progress(label, total)`` returns a
+    per-setting ``callback`` for :func:`evaluate`."""
+    counts = {
+        label: int(episodes if isinstance(episodes, int) else episodes[label]) for label in settings
+    }
+    bad = {k: v for k, v in counts.items() if v < 1}
+    if bad:
+        raise ValueError(f"--episodes must be >= 1, got {bad}")
     results = {}
     for label, (env_id, env_config, folder) in settings.items():
         names = study_policies(env_id, policies, notes)
-        callback = progress(label, len(names) * int(episodes)) if progress else None
+        callback = progress(label, len(names) * counts[label]) if progress else None
         results[label] = evaluate(
             env_id,
             names,
-            int(episodes),
+            counts[label],
             int(seed),
             workers,
             None,
@@ -326,15 +331,20 @@ def run_demo(
     notes: list[str] | None = None,
 ) -> tuple[list[EvaluationResult], list[Path]]:
     """The study's settings with :data:`DEMO_POLICIES` added (agents where shipped), on
-    ``episodes`` seeds, then the study figure (``out/study.png``), a frame of each env and
+    ``episodes`` seeds (the paper layout once: it is one world whatever the seed, this env
+    having no start jitter), then the study figure (``out/study.png``), a frame of each env and
     a GIF of a lane episode under ``out``; the demo replaces its own earlier output. Returns
     the results and the figure/frame/GIF paths; prints nothing.
 
     ``progress(label, total)`` returns a per-setting ``callback`` for :func:`evaluate`;
     ``notes`` collects what was skipped and why.
     """
+    if int(episodes) < 1:
+        raise ValueError(f"--episodes must be >= 1, got {episodes}")
     policies = list(dict.fromkeys([*DEMO_POLICIES, *STUDY_POLICIES]))
-    results = run_study(out, episodes, workers, policies=policies, progress=progress, notes=notes)
+    counts = {label: int(episodes) for label in STUDY_SETTINGS}
+    counts["open area, paper layout"] = 1  # one world whatever the seed: once is the story
+    results = run_study(out, counts, workers, policies=policies, progress=progress, notes=notes)
     out = Path(out)
     files = [plot_study(results, out / "study.png")]
     files += [
