@@ -131,12 +131,20 @@ def saved_algo(path: str | Path) -> str:
 def load_agent(algo: str, path: str | Path) -> Any:
     """Load a saved SB3 model; ``FileNotFoundError`` / ``ValueError`` with one line for a
     missing file, a junk file or a model of another algorithm (a PPO-Lagrangian model is a
-    PPO model too)."""
+    PPO model too).
+
+    Torch is set to one intra-op thread first: an agent acts on one observation at a time
+    (more threads only add overhead), and a process that forks evaluation workers after
+    loading must not hold an OpenMP thread pool, which a forked child cannot use (its first
+    torch call would wait forever)."""
     cls = algo_class(algo)
     p = _zip_path(path)
     found = saved_algo(p)
     if found != algo and not (algo == "ppo" and found == "ppo-lag"):
         raise ValueError(f"{p} holds a {found} model, not {algo}; use --policy {found}:{p}")
+    import torch
+
+    torch.set_num_threads(1)
     return cls.load(p, device="cpu")
 
 
