@@ -284,15 +284,11 @@ def env_descriptions() -> dict[str, str]:
 
 # ------------------------------------------------------------------------------ commands
 def _envs(args: argparse.Namespace) -> int:
-    import textwrap
-
+    # one line an env (its id first), so that `raltper envs | cut -d' ' -f1` lists the ids
     descriptions = env_descriptions()
     width = max(len(i) for i in descriptions) if descriptions else 0
     for env_id, text in descriptions.items():
-        lines = textwrap.wrap(text, width=max(40, 100 - width - 2)) or [""]
-        print(f"{env_id:<{width}}  {lines[0]}")
-        for more in lines[1:]:
-            print(f"{'':<{width}}  {more}")
+        print(f"{env_id:<{width}}  {text}".rstrip())
     return 0
 
 

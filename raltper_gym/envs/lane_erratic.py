@@ -1,5 +1,7 @@
-"""RaltperLaneErratic-v0: the lane with a stop-and-go, direction-switching pedestrian whose
-motion is not the tracker's constant-velocity model (stress suite)."""
+"""RaltperLaneErratic-v0: the lane with a stop-and-go pedestrian, off the CV model (stress suite).
+
+The pedestrian stops, goes and switches direction: its motion is not the tracker's
+constant-velocity model."""
 
 from __future__ import annotations
 
