@@ -78,7 +78,9 @@ def _conic_params(s: Disk | Ellipse) -> tuple[float, float, float]:
 
 
 def _samples(s: Shape, spacing: float = 2e-3) -> tuple[np.ndarray, float]:
-    """Boundary samples of ``s`` and the largest gap between consecutive samples (m)."""
+    """Boundary samples of ``s`` and the largest boundary length between consecutive samples
+    (m): the arc, not the chord, on a curved boundary (a point just outside a disk, midway
+    between two samples, is half the arc from the nearer one, more than half the chord)."""
     if isinstance(s, Polygon):
         V = s.vertices
         W = np.roll(V, -1, axis=0)
@@ -91,8 +93,11 @@ def _samples(s: Shape, spacing: float = 2e-3) -> tuple[np.ndarray, float]:
     else:
         a, b, ang = _conic_params(s)
         n = max(64, math.ceil(2.0 * math.pi * a / spacing))
-        t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
-        pts = s.center + np.stack([a * np.cos(t), b * np.sin(t)], axis=1) @ rotation(ang).T
+        sub = 16  # each arc as 16 chords: within (θ/16)³ R / 24 of its length
+        t = np.linspace(0.0, 2.0 * np.pi, n * sub, endpoint=False)
+        fine = s.center + np.stack([a * np.cos(t), b * np.sin(t)], axis=1) @ rotation(ang).T
+        pieces = np.linalg.norm(np.roll(fine, -1, axis=0) - fine, axis=1)
+        return fine[::sub], float(np.max(pieces.reshape(n, sub).sum(axis=1)))
     gap = float(np.max(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)))
     return pts, gap
 
