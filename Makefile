@@ -26,8 +26,9 @@ lint: $(STAMP)
 	$(VENV)/bin/lint-imports --no-cache
 
 test: lint
-	# one worker per core (pytest-xdist); pytest's exit 5 (no test ran) fails make
-	$(PY) -m pytest -n auto
+	# one worker per core (pytest-xdist); derandomized property tests (tests/conftest.py);
+	# pytest's exit 5 (no test ran) fails make
+	$(PY) -m pytest -n auto --hypothesis-profile=ci
 
 demo: $(STAMP)
 	$(VENV)/bin/raltper demo
