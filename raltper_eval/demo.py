@@ -331,9 +331,9 @@ def run_demo(
     notes: list[str] | None = None,
 ) -> tuple[list[EvaluationResult], list[Path]]:
     """The study's settings with :data:`DEMO_POLICIES` added (agents where shipped), on
-    ``episodes`` seeds (the paper layout once: it is one world whatever the seed, this env
-    having no start jitter), then the study figure (``out/study.png``), a frame of each env and
-    a GIF of a lane episode under ``out``; the demo replaces its own earlier output. Returns
+    ``episodes`` seeds (the paper layout once: with the default ``start_jitter`` of 0 it is
+    one world whatever the seed), then the study figure (``out/study.png``), a frame of each
+    env and a GIF of a lane episode under ``out``; the demo replaces its own earlier output. Returns
     the results and the figure/frame/GIF paths; prints nothing.
 
     ``progress(label, total)`` returns a per-setting ``callback`` for :func:`evaluate`;
