@@ -141,6 +141,24 @@ class SolverBackend(ABC):
             feedback_ms=feedback_ms,
         )
 
+    def _nlpsol_result(
+        self, sol: dict[str, Any], stats: dict[str, Any], ms: float, *, success: bool
+    ) -> PlanResult:
+        """The :class:`PlanResult` of one ``nlpsol`` call (``sol``, its ``stats()``, ``ms``)."""
+        status = str(stats.get("return_status", "unknown"))
+        return self._result(
+            np.asarray(sol["x"]).ravel(),
+            np.asarray(sol["lam_g"]).ravel(),
+            np.asarray(sol["lam_x"]).ravel(),
+            success=success,
+            status=status,
+            iterations=int(stats.get("iter_count", -1)),
+            cost=float(sol["f"]),
+            prep_ms=0.0,
+            feedback_ms=ms,
+            cap_hit=status == CAP_STATUS,
+        )
+
 
 def _nlpsol_from_library(
     backend: SolverBackend, solver: Any, plugin: str, opts: dict[str, Any], key: str
@@ -233,21 +251,8 @@ class IpoptBackend(SolverBackend):
         sol = solver(**args)
         ms = 1e3 * (time.perf_counter() - t0)
         stats = solver.stats()
-        status = str(stats.get("return_status", "unknown"))
-        w = np.asarray(sol["x"]).ravel()
-        ok = bool(stats.get("success", False)) or status in SUCCESS_STATUSES
-        return self._result(
-            w,
-            np.asarray(sol["lam_g"]).ravel(),
-            np.asarray(sol["lam_x"]).ravel(),
-            success=ok,
-            status=status,
-            iterations=int(stats.get("iter_count", -1)),
-            cost=float(sol["f"]),
-            prep_ms=0.0,
-            feedback_ms=ms,
-            cap_hit=status == CAP_STATUS,
-        )
+        ok = bool(stats.get("success", False)) or stats.get("return_status") in SUCCESS_STATUSES
+        return self._nlpsol_result(sol, stats, ms, success=ok)
 
 
 # ---------------------------------------------------------------------------------- fatrop
@@ -303,18 +308,7 @@ class FatropBackend(SolverBackend):
         sol = self.solver(x0=w0, p=p, lbx=prob._lbw, ubx=prob._ubw, lbg=lbg, ubg=prob._ubg)
         ms = 1e3 * (time.perf_counter() - t0)
         stats = self.solver.stats()
-        w = np.asarray(sol["x"]).ravel()
-        return self._result(
-            w,
-            np.asarray(sol["lam_g"]).ravel(),
-            np.asarray(sol["lam_x"]).ravel(),
-            success=bool(stats.get("success", False)),
-            status=str(stats.get("return_status", "unknown")),
-            iterations=int(stats.get("iter_count", -1)),
-            cost=float(sol["f"]),
-            prep_ms=0.0,
-            feedback_ms=ms,
-        )
+        return self._nlpsol_result(sol, stats, ms, success=bool(stats.get("success", False)))
 
 
 # ---------------------------------------------------------------------------------- SQP-RTI
