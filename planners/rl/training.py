@@ -44,33 +44,23 @@ MONITOR_KEYWORDS = ("is_success", "collision", "cost")
 #: the SB3 policy classes :func:`train` takes
 POLICIES = ("MultiInputPolicy", "MlpPolicy")
 
-#: per algorithm, the hyperparameters :func:`train` uses unless told otherwise
+_PPO: Mapping[str, Any] = {
+    "n_steps": 256,
+    "batch_size": 256,
+    "n_epochs": 10,
+    "learning_rate": 3e-4,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "policy_kwargs": {"net_arch": {"pi": [128, 128], "vf": [128, 128]}},
+}
+
+#: per algorithm, the hyperparameters :func:`train` uses unless told otherwise (``train``
+#: deep-copies them; PPO-Lagrangian is PPO's plus the multiplier's)
 DEFAULT_HYPERPARAMETERS: Mapping[str, Mapping[str, Any]] = {
-    "ppo": {
-        "n_steps": 256,
-        "batch_size": 256,
-        "n_epochs": 10,
-        "learning_rate": 3e-4,
-        "gamma": 0.99,
-        "gae_lambda": 0.95,
-        "clip_range": 0.2,
-        "ent_coef": 0.0,
-        "policy_kwargs": {"net_arch": {"pi": [128, 128], "vf": [128, 128]}},
-    },
-    "ppo-lag": {
-        "n_steps": 256,
-        "batch_size": 256,
-        "n_epochs": 10,
-        "learning_rate": 3e-4,
-        "gamma": 0.99,
-        "gae_lambda": 0.95,
-        "clip_range": 0.2,
-        "ent_coef": 0.0,
-        "cost_limit": 0.02,
-        "lagrange_lr": 0.05,
-        "lagrange_init": 0.0,
-        "policy_kwargs": {"net_arch": {"pi": [128, 128], "vf": [128, 128]}},
-    },
+    "ppo": _PPO,
+    "ppo-lag": {**_PPO, "cost_limit": 0.02, "lagrange_lr": 0.05, "lagrange_init": 0.0},
     "sac": {
         "learning_starts": 2000,
         "buffer_size": 300_000,
