@@ -36,6 +36,13 @@ class VehicleModel(ABC):
 
     state_names: tuple[str, ...]
     control_names: tuple[str, ...]
+    v_max: float  #: largest forward speed (m/s)
+    v_min: float  #: most negative (reverse) speed (m/s)
+
+    @property
+    def max_speed(self) -> float:
+        """The largest speed (m/s) the model can reach, forward or in reverse."""
+        return max(abs(float(self.v_max)), abs(float(self.v_min)))
 
     @property
     def nx(self) -> int:

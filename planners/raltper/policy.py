@@ -152,8 +152,10 @@ class RaltperPolicy(PerEnvPolicy):
         pose = np.asarray(obs[EGO], dtype=float)
         last = self._last_pose[index]
         if last is not None and not episode_start:
-            v_max = float(np.max(np.abs(self.model.control_upper)))
-            if np.hypot(*(pose[:2] - last[:2])) > 3 * v_max * self.config.nmpc.dt + 0.5:
+            # (the model's speed bound: a bicycle's controls are an acceleration and a steering
+            # angle, no speed)
+            reach = 3 * self.model.max_speed * self.config.nmpc.dt + 0.5
+            if np.hypot(*(pose[:2] - last[:2])) > reach:
                 episode_start = True  # the caller reset the env without telling us
         proposal = None if self._proposals is None else self._proposals[index]
         u, info = self._planner(index, episode_start).act(obs, proposal)

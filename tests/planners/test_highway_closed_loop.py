@@ -87,3 +87,22 @@ def test_parking_with_a_user_alpha_still_parks() -> None:
         env.close()
     assert not info["collision"], info
     assert info["is_success"], info
+
+
+def test_highway_episode_keeps_one_planner() -> None:
+    """At highway speed (≈ 25 m/s, 2.5 m a step) consecutive steps are one episode: the
+    reset-detection bound is the model's speed bound, not its control bound (a bicycle's
+    controls are an acceleration and a steering angle), so the tracker and the warm start
+    survive from step to step and the reference is searched once."""
+    env = gym.make("RaltperHighway-v0")
+    try:
+        obs, _ = env.reset(seed=0)
+        policy = make_policy("raltper", env)
+        for _ in range(5):
+            action, _ = policy.predict(obs, deterministic=True)
+            obs, *_ = env.step(action)
+        stats = policy.stats()[0]
+    finally:
+        env.close()
+    assert stats["solves"] == 5
+    assert stats["replans"] == 1

@@ -63,3 +63,11 @@ def test_control_bounds_paper_platform() -> None:
     np.testing.assert_allclose(m.control_lower, [-2.0, -math.pi / 6])
     np.testing.assert_allclose(m.control_upper, [2.0, math.pi / 6])
     np.testing.assert_allclose(m.clip_control(np.array([5.0, -3.0])), [2.0, -math.pi / 6])
+
+
+def test_max_speed_is_the_speed_bound_not_a_control_bound() -> None:
+    """A bicycle's controls are (a, δ): its speed bound comes from v_min / v_max."""
+    assert DifferentialDrive(v_max=1.5, v_min=-2.0).max_speed == 2.0
+    bike = KinematicBicycle(v_max=40.0, v_min=-5.0, a_max=5.0)
+    assert bike.max_speed == 40.0
+    assert bike.max_speed > float(np.max(np.abs(bike.control_upper)))
