@@ -62,6 +62,13 @@ class RaltperConfig(LayeredConfig):
     #: with ``local_target_distance``: keep the target that far ahead even past the goal (a
     #: finish line, e.g. the highway's goal distance) instead of settling on the goal
     local_target_past_goal: bool = False
+    #: entering intent (docs/math.md 4): a pedestrian (a disk obstacle) standing outside the
+    #: drivable area within ``intent_range`` (m) of its boundary is predicted as if it
+    #: stepped in now, walking across along the boundary's inward normal at this speed (m/s);
+    #: "standing": its predicted speed is below a quarter of it. None: no intent, the
+    #: tracker's prediction alone (a waiting pedestrian is then predicted to keep waiting)
+    intent_speed: float | None = 1.4
+    intent_range: float = 1.0  #: how far outside the drivable area intent applies (m)
     tracker: TrackerKind = "kf"  #: "kf" (CV), "ekf"/"ukf" (CTRV) or "imm"
     tracker_options: dict[str, Any] = field(default_factory=dict)  #: extra tracker keywords
     #: P_k after the first cycle: "previous" (paper Algorithm 1: the previous solution, shifted),
@@ -96,13 +103,24 @@ class RaltperConfig(LayeredConfig):
             check_alpha(self.alpha)
         if self.risk_budget is not None:
             check_alpha(self.risk_budget)
-        for name in ("margin", "nominal_margin", "static_margin", "goal_approach_m"):
+        for name in (
+            "margin",
+            "nominal_margin",
+            "static_margin",
+            "goal_approach_m",
+            "intent_range",
+        ):
             if getattr(self, name) < 0:
                 raise ValueError(f"RaltperConfig.{name} must be >= 0 m, got {getattr(self, name)}")
         for name in ("obstacle_radius", "stall_time_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"RaltperConfig.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("obstacle_process_std", "local_target_distance", "reference_speed"):
+        for name in (
+            "obstacle_process_std",
+            "local_target_distance",
+            "reference_speed",
+            "intent_speed",
+        ):
             value = getattr(self, name)
             if value is not None and not value > 0:
                 raise ValueError(f"RaltperConfig.{name} must be > 0 or None, got {value!r}")

@@ -153,6 +153,8 @@ class ObstacleTracks:
             if tid >= k or not mask[tid]:
                 continue
             r = self.prior(tid)[0]
+            if not boxes:
+                pred = self.with_intent(pred)
             if cfg.risk_aware:
                 d_min = r + cfg.margin
                 cov = pred.covs
@@ -187,6 +189,31 @@ class ObstacleTracks:
             step_alpha=alpha,
             dropouts=int(self.tracks.last_dropouts),
         )
+
+    def with_intent(self, pred: ObstaclePrediction) -> ObstaclePrediction:
+        """``pred`` with the entering-intent hypothesis (``RaltperConfig.intent_speed``): a
+        pedestrian standing outside the drivable area, at most ``intent_range`` beyond its
+        boundary, is predicted to walk in now, along the inward normal of the nearest face at
+        ``intent_speed``, and on across (the covariances stay the tracker's). Others pass
+        unchanged."""
+        cfg = self.config
+        v = cfg.intent_speed
+        if v is None or pred.horizon < 2:
+            return pred
+        speed = float(np.hypot(*(pred.means[1] - pred.means[0]))) / self.dt
+        if speed >= 0.25 * v:
+            return pred
+        area = self.scenario.drivable
+        norms = np.hypot(area.A[:, 0], area.A[:, 1])
+        # where the walk starts: the predicted position before step 1
+        start = pred.means[0] - (pred.means[1] - pred.means[0])
+        out = (area.A @ start - area.b) / norms  # signed distance beyond each face
+        face = int(np.argmax(out))
+        if not 0.0 < out[face] <= cfg.intent_range:
+            return pred
+        inward = -area.A[face] / norms[face]
+        steps = np.arange(1, pred.horizon + 1, dtype=float)[:, None]
+        return ObstaclePrediction(start + steps * (v * self.dt) * inward, pred.covs)
 
     def _kappa(self, alpha: float) -> float:
         from planners.risk import kappa
