@@ -35,7 +35,7 @@ from planners.raltper.reference import ReferencePath, local_target, unwrap_from
 from planners.raltper.safety import Contingency, ProgressWatchdog, SafetyCheck, continuation
 from planners.raltper.tracking import CycleObstacles, ObstacleTracks
 from planners.risk import allocate_alpha, check_alpha
-from raltper_gym.dynamics import VehicleModel
+from raltper_gym.dynamics import DifferentialDrive, VehicleModel
 from raltper_gym.envs.observation import EGO, GOAL
 from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, wrap_angle
 from raltper_gym.scenarios import Scenario
@@ -443,6 +443,7 @@ class RaltperPlanner:
                 ("plan", res.controls[1:]),
                 ("brake", nothing),
                 ("hold", np.vstack([res.controls[1:], hold])),
+                *self._retreat(),
             ]
             after, first = self._verified(x1, heads, obstacles, start_is_step=True)
             if after is not None:
@@ -457,7 +458,7 @@ class RaltperPlanner:
         if cfg.contingency:
             heads = [] if stored is None else [(stored.kind, stored.controls)]
             now, _ = self._verified(
-                x0, [*heads, ("brake", nothing)], obstacles, start_is_step=False
+                x0, [*heads, ("brake", nothing), *self._retreat()], obstacles, start_is_step=False
             )
         if now is not None:
             self.stats["waits" if feasible else "contingencies"] += 1
@@ -488,6 +489,19 @@ class RaltperPlanner:
         if kind != "soft":
             self._stored = Contingency(kind, states, controls[1:], False)
         return model.clip_control(controls[0]), np.vstack([x0, states]), controls, decision
+
+    def _retreat(self) -> list[tuple[str, np.ndarray]]:
+        """The backing-off continuation, for a vehicle whose control is a speed and that can
+        reverse (the differential drive): back straight along the heading at half its
+        reverse speed bound for half the contingency horizon, then stop — the escape from a
+        walker who turns round into the ego's path, where braking in place is hit. Empty for
+        other models."""
+        model = self.model
+        if not isinstance(model, DifferentialDrive) or not model.v_min < 0.0:
+            return []
+        back = np.zeros((max(1, self.M // 2), model.nu))
+        back[:, 0] = 0.5 * model.v_min
+        return [("retreat", back)]
 
     def _score(self, states: np.ndarray, obstacles: CycleObstacles) -> tuple[float, ...]:
         """``(first step off the drivable area or into a static obstacle, first step into a

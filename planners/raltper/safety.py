@@ -219,8 +219,9 @@ class Contingency:
     """A continuation kept to fall back on (docs/math.md 8).
 
     ``controls`` are applied from the *next* control cycle on (the previous plan's remaining
-    controls, then braking; or braking; or the plan's controls, then holding its last one);
-    ``kind`` says which (``"plan"``, ``"brake"`` or ``"hold"``);
+    controls, then braking; or braking; or the plan's controls, then holding its last one; or
+    backing off straight, then braking); ``kind`` says which (``"plan"``, ``"brake"``,
+    ``"hold"`` or ``"retreat"``);
     ``states`` are where they lead from the state they were checked from; ``verified`` whether
     they passed :meth:`SafetyCheck.check` against that cycle's predictions.
     """
