@@ -156,3 +156,47 @@ def test_a_corner_a_millimetre_off_the_lane_fails_the_check() -> None:
     outside = np.array([[5.0, 1.5 - 1.0 + 5e-4, 0.0]])  # 0.5 mm outside
     assert check.check(inside, None).ok
     assert not check.check(outside, None).ok
+
+
+def test_backing_off_verifies_where_braking_in_place_is_hit() -> None:
+    """A walker on the ego's line walks towards it: braking in place is hit within the
+    contingency horizon, backing off (the differential drive's "retreat") is not."""
+    from planners.nmpc import EllipseSlot
+    from planners.prediction import ObstaclePrediction
+    from planners.raltper.tracking import CycleObstacles
+
+    env = gym.make("RaltperLane-v0")
+    policy = RaltperPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
+    policy.predict(obs)
+    planner = policy.planners[0]
+    assert planner is not None
+    m = planner.M
+    steps = np.arange(1, m + 1)[:, None]
+    # 3.5 m ahead on the ego's line (y = 0), walking at 0.5 m/s towards it: it reaches
+    # x = 0.5 m, within the stopped ego's front (x = 1.5 m), and not an ego backed off to -3 m
+    means = np.array([3.5, 0.0]) + steps * planner.dt * np.array([-0.5, 0.0])
+    covs = np.repeat((0.01 * np.eye(2))[None], m, axis=0)
+    slot = EllipseSlot(means, covs, 1.0, 0.35)
+    n = planner.N
+    obstacles = CycleObstacles(
+        slots=[EllipseSlot(means[:n], covs[:n], 1.0, 0.35)],
+        long=[(slot, ObstaclePrediction(means, covs))],
+        means=means[None, :n],
+        covs=covs[None, :n],
+        d_min=np.array([0.35]),
+        slot_ids=np.array([0]),
+        kappa=1.0,
+        step_alpha=0.1,
+        dropouts=0,
+    )
+    x0 = np.zeros(3)
+    nothing = np.zeros((0, 2))
+    brake, first = planner._verified(x0, [("brake", nothing)], obstacles, start_is_step=False)
+    assert brake is None and first is not None and first.kind == "brake"
+    kinds = [kind for kind, _ in planner._retreat()]
+    assert kinds == ["retreat"]
+    escape, _ = planner._verified(x0, planner._retreat(), obstacles, start_is_step=False)
+    assert escape is not None and escape.kind == "retreat"
+    assert escape.states[-1, 0] < x0[0] - 1.0  # it backed off
+    env.close()
