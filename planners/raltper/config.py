@@ -89,6 +89,11 @@ class RaltperConfig(LayeredConfig):
     #: steps the contingency is checked over (beyond the horizon the predictions are
     #: extrapolated); None = 2 N, long enough to cover a whole pass beside a walker
     contingency_steps: int | None = None
+    #: the stop hypothesis (docs/math.md 8): the contingency must also keep clear of every
+    #: pedestrian (disk obstacle) as if it stopped now — held at its current estimate with its
+    #: current covariance — besides the tracker's prediction; so a plan that follows a walker
+    #: keeps a gap the walker's stopping cannot close. False: the prediction alone
+    stop_hypothesis: bool = True
     nmpc: NMPCConfig = field(default_factory=NMPCConfig)  #: weights and IPOPT settings
     astar: HybridAStarConfig = field(default_factory=HybridAStarConfig)  #: initial path search
 

@@ -98,9 +98,9 @@ class SafetyCheck:
         """Check ``states[k]`` as plan step ``k + 1`` (k = 0 …) against the cycle's obstacles.
 
         ``long=False`` uses the horizon slots (the NLP's own constraints); ``long=True`` the
-        contingency-horizon predictions. Steps beyond the predictions use their last step.
-        ``stop_early`` returns at the first violating step (its margin is then the worst one
-        seen so far).
+        contingency-horizon predictions and the stop hypotheses (``CycleObstacles.stopped``).
+        Steps beyond the predictions use their last step. ``stop_early`` returns at the first
+        violating step (its margin is then the worst one seen so far).
         """
         area = self.scenario.drivable
         worst = np.inf
@@ -108,7 +108,7 @@ class SafetyCheck:
         dynamic: Sequence[EllipseSlot | PolygonSlot] = ()
         if obstacles is not None:
             dynamic = (
-                [slot for slot, _ in obstacles.long]
+                [*(slot for slot, _ in obstacles.long), *obstacles.stopped]
                 if long
                 else [s for s in obstacles.slots if s is not None]
             )

@@ -14,7 +14,7 @@ is reported (``dropouts``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -55,6 +55,9 @@ class CycleObstacles:
     kappa: float
     step_alpha: float  #: the α of each chance constraint this cycle (nan when not risk-aware)
     dropouts: int  #: masked-in measurements that were not finite this cycle
+    #: the stop hypothesis of each observed pedestrian over the contingency horizon
+    #: (``RaltperConfig.stop_hypothesis``): the contingency is checked against these too
+    stopped: list[EllipseSlot] = field(default_factory=list)
 
     def risk_ellipses(self) -> list[Ellipse]:
         """The κ-ellipses of every observed obstacle and step (for drawing)."""
@@ -149,6 +152,7 @@ class ObstacleTracks:
         slots: list[EllipseSlot | PolygonSlot | None] = [None] * k
         long_preds: list[tuple[EllipseSlot | PolygonSlot, ObstaclePrediction]] = []
         means, covs, radii, observed = [], [], [], []
+        stopped: list[EllipseSlot] = []
         for tid, pred in self.tracks.predict(max(horizon, long), self.dt):
             if tid >= k or not mask[tid]:
                 continue
@@ -173,6 +177,8 @@ class ObstacleTracks:
             else:
                 slot = EllipseSlot(pred.means, cov, kap, d_min)
                 slots[tid] = EllipseSlot(pred.means[:horizon], cov[:horizon], kap, d_min)
+                if cfg.stop_hypothesis:
+                    stopped.append(self._stopped(pred, kap, d_min))
             long_preds.append((slot, pred))
             means.append(pred.means[:horizon])
             covs.append(pred.covs[:horizon])
@@ -188,7 +194,26 @@ class ObstacleTracks:
             kappa=kap,
             step_alpha=alpha,
             dropouts=int(self.tracks.last_dropouts),
+            stopped=stopped,
         )
+
+    def _stopped(self, pred: ObstaclePrediction, kappa: float, d_min: float) -> EllipseSlot:
+        """The stop hypothesis of a walker (docs/math.md 8): it stops walking now — each
+        predicted mean loses its progress, from the current estimate (the prediction's step 1
+        less one step of its motion), along the walker's direction of travel (the direction
+        of the prediction's last step, where a lane walker's drift back to its line has died
+        out) and keeps its motion across it (that drift) — with the covariance of step 1 on
+        every row (zero covariances when the planner is not risk-aware)."""
+        means = np.asarray(pred.means, dtype=float)
+        rows = len(means)
+        here = means[0] - (means[1] - means[0]) if rows > 1 else means[0]
+        travel = means[-1] - means[-2] if rows > 1 else np.zeros(2)
+        norm = float(np.hypot(*travel))
+        if norm > 1e-9:
+            u = travel / norm
+            means = means - np.outer((means - here) @ u, u)
+        cov = np.asarray(pred.covs, dtype=float)[0] if self.config.risk_aware else np.zeros((2, 2))
+        return EllipseSlot(means, np.repeat(cov[None], rows, axis=0), kappa, d_min)
 
     def with_intent(self, pred: ObstaclePrediction) -> ObstaclePrediction:
         """``pred`` with the entering-intent hypothesis (``RaltperConfig.intent_speed``): a

@@ -200,3 +200,51 @@ def test_backing_off_verifies_where_braking_in_place_is_hit() -> None:
     assert escape is not None and escape.kind == "retreat"
     assert escape.states[-1, 0] < x0[0] - 1.0  # it backed off
     env.close()
+
+
+def test_following_a_walker_keeps_a_gap_its_stopping_cannot_close() -> None:
+    """A walker 2 m ahead on the ego's line walks away at 1 m/s: braking after a step at
+    2 m/s clears the predicted walker, but not the walker had it stopped now (the stop
+    hypothesis); with the hypothesis off it verifies."""
+    import dataclasses
+
+    from planners.nmpc import EllipseSlot
+    from planners.prediction import ObstaclePrediction
+    from planners.raltper.tracking import CycleObstacles
+
+    env = gym.make("RaltperLane-v0")
+    policy = RaltperPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
+    policy.predict(obs)
+    planner = policy.planners[0]
+    assert planner is not None
+    m, n = planner.M, planner.N
+    steps = np.arange(1, m + 1)[:, None]
+    # the ego front is at x = 1.5 m, 1.7 m after a step at 2 m/s; the walker (d_min 0.35 m,
+    # κσ 0.01 m) is at 2.0 m now, 2.1 m after a step: a 0.04 m gap to the predicted walker's
+    # reach at step 1 that only grows, and -0.06 m to the walker stopped at 2.0 m
+    means = np.array([2.0, 0.0]) + steps * planner.dt * np.array([1.0, 0.0])
+    covs = np.repeat((1e-4 * np.eye(2))[None], m, axis=0)
+    slot = EllipseSlot(means, covs, 1.0, 0.35)
+    stopped = EllipseSlot(np.tile([2.0, 0.0], (m, 1)), covs, 1.0, 0.35)
+    obstacles = CycleObstacles(
+        slots=[EllipseSlot(means[:n], covs[:n], 1.0, 0.35)],
+        long=[(slot, ObstaclePrediction(means, covs))],
+        means=means[None, :n],
+        covs=covs[None, :n],
+        d_min=np.array([0.35]),
+        slot_ids=np.array([0]),
+        kappa=1.0,
+        step_alpha=0.1,
+        dropouts=0,
+        stopped=[stopped],
+    )
+    x1 = planner.model.step(np.zeros(3), np.array([2.0, 0.0]), planner.dt)
+    brake = [("brake", np.zeros((0, 2)))]
+    held, first = planner._verified(x1, brake, obstacles, start_is_step=True)
+    assert held is None and first is not None
+    free, _ = planner._verified(
+        x1, brake, dataclasses.replace(obstacles, stopped=[]), start_is_step=True
+    )
+    assert free is not None and free.kind == "brake"
+    env.close()

@@ -1,8 +1,12 @@
-"""The entering-intent hypothesis of :class:`planners.raltper.tracking.ObstacleTracks`.
+"""The hypotheses of :class:`planners.raltper.tracking.ObstacleTracks`.
 
-A pedestrian standing just outside the drivable area (at the kerb) is predicted to step in
-now, along the nearest face's inward normal at ``RaltperConfig.intent_speed``; anything else
-keeps the tracker's prediction.
+Entering intent: a pedestrian standing just outside the drivable area (at the kerb) is
+predicted to step in now, along the nearest face's inward normal at
+``RaltperConfig.intent_speed``; anything else keeps the tracker's prediction.
+
+The stop hypothesis: each observed pedestrian also as if it stopped walking now (its
+progress along its direction of travel removed, its drift across kept, the current
+covariance held), which the contingency is checked against besides the prediction.
 """
 
 from __future__ import annotations
@@ -65,3 +69,41 @@ def test_intent_settings_are_checked() -> None:
         RaltperConfig(intent_speed=0.0)
     with pytest.raises(ValueError, match="intent_range"):
         RaltperConfig(intent_range=-1.0)
+
+
+def test_the_stop_hypothesis_holds_the_walker_where_it_is_and_keeps_its_drift() -> None:
+    tracks = _tracks(RaltperConfig())
+    n = 30
+    steps = np.arange(1, n + 1)[:, None]
+    # walking along +x at 1 m/s from (5, 1.0), drifting back to its line y = 1.15
+    means = np.column_stack([5.0 + steps[:, 0] * DT, 1.15 - 0.15 * 0.7 ** steps[:, 0]])
+    covs = np.repeat((0.05**2 * np.eye(2))[None], n, axis=0) * steps[:, :, None]
+    slot = tracks._stopped(ObstaclePrediction(means, covs), 2.0, 0.35)
+    here = means[0] - (means[1] - means[0])
+    # it no longer advances along its travel
+    np.testing.assert_allclose(slot.means[:, 0], here[0], atol=1e-5)
+    np.testing.assert_allclose(slot.means[:, 1], means[:, 1], atol=1e-4)  # the drift stays
+    np.testing.assert_array_equal(slot.covs, np.repeat(covs[:1], n, axis=0))
+    assert (slot.kappa, slot.d_min) == (2.0, 0.35)
+    # a walker standing still: the hypothesis is its prediction
+    still = _standing((12.0, 1.0))
+    np.testing.assert_allclose(tracks._stopped(still, 2.0, 0.35).means, still.means)
+
+
+def test_every_observed_pedestrian_gets_a_stop_hypothesis_unless_it_is_off() -> None:
+    env = gym.make("RaltperLaneCrowd-v0")
+    obs, _ = env.reset(seed=3)
+    scenario = env.unwrapped.scenario  # type: ignore[attr-defined]
+    n_obs = int(np.count_nonzero(obs["obstacles_mask"]))
+    assert n_obs >= 2
+    for on in (True, False):
+        cfg = RaltperConfig(stop_hypothesis=on)
+        tracks = ObstacleTracks(
+            cfg, scenario, DT, len(obs["obstacles_mask"]), "disk", 0.1, lambda n: 0.01
+        )
+        cycle = tracks.update(obs, 30, 60)
+        assert len(cycle.stopped) == (n_obs if on else 0)
+        for stop, (long, _) in zip(cycle.stopped, cycle.long, strict=False):
+            assert stop.means.shape == long.means.shape == (60, 2)
+            assert stop.d_min == long.d_min
+    env.close()
