@@ -54,12 +54,6 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
         "sqp-rti gauss-newton+codegen",
         {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "codegen": True},
     ),
-    # the same without the planner's exact check (``accept``): every dual distance certificate
-    # must hold, else it iterates again (up to rti_max_iter QPs)
-    (
-        "sqp-rti gauss-newton+codegen, certificates",
-        {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "codegen": True, "accept": False},
-    ),
 )
 TARGETS = {"lane": (2.0, 8.0), "open area": (4.0, 15.0), "highway K=5": (5.0, math.inf)}
 
@@ -79,8 +73,6 @@ class Cycle:
     lam_g0: np.ndarray | None
     lam_x0: np.ndarray | None
     result: PlanResult
-    #: the planner's exact check of this cycle's plans (``NMPCProblem.solve(accept=...)``)
-    accept: Callable[[np.ndarray], bool] | None = None
 
 
 @dataclass
@@ -105,11 +97,9 @@ def record(
         w0: np.ndarray,
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
-        *,
-        accept: Callable[[np.ndarray], bool] | None = None,
     ) -> PlanResult:
-        res = real(self, p, lbg, w0, lam_g0, lam_x0, accept=accept)
-        cycles.append(Cycle(p, lbg, w0, lam_g0, lam_x0, res, accept))
+        res = real(self, p, lbg, w0, lam_g0, lam_x0)
+        cycles.append(Cycle(p, lbg, w0, lam_g0, lam_x0, res))
         if not any(q is self for q in problems):
             problems.append(self)
         return res
@@ -136,14 +126,9 @@ def replay(
     """Every recorded cycle on every variant, interleaved in a rotating order."""
     base = rec.problem
     probs = {
-        name: NMPCProblem(
-            base.model,
-            base.footprint,
-            base.config.replace(**{k: v for k, v in kw.items() if k != "accept"}),
-        )
+        name: NMPCProblem(base.model, base.footprint, base.config.replace(**kw))
         for name, kw in variants
     }
-    exact = {name: kw.get("accept", True) for name, kw in variants}
     out: dict[str, dict[str, Any]] = {
         name: {"ms": [], "cpu": [], "prep": [], "feedback": [], "ok": [], "du": [], "iters": []}
         for name in probs
@@ -160,9 +145,7 @@ def replay(
                 lam_g = prob.translate(base, cyc.lam_g0, "lam_g")
                 lam_x = prob.translate(base, cyc.lam_x0, "lam_x")
             t0 = time.thread_time()
-            res = prob.solve(
-                cyc.p, lbg, w0, lam_g, lam_x, accept=cyc.accept if exact[name] else None
-            )
+            res = prob.solve(cyc.p, lbg, w0, lam_g, lam_x)
             cpu = 1e3 * (time.thread_time() - t0)
             o = out[name]
             o["ms"].append(res.solve_ms)

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
@@ -36,7 +35,6 @@ from planners.nmpc import codegen
 from planners.nmpc.config import CAP_STATUS, SUCCESS_STATUSES, NMPCConfig, PlanResult
 
 __all__ = [
-    "Accept",
     "FatropBackend",
     "IpoptBackend",
     "SolverBackend",
@@ -44,11 +42,6 @@ __all__ = [
     "StageStructure",
     "make_backend",
 ]
-
-
-#: an exact check of a plan's states (``(N+1, nx)``, row 0 the initial state): True when they
-#: keep every obstacle constraint with the exact geometry (:meth:`NMPCProblem.solve`)
-Accept = Callable[[np.ndarray], bool]
 
 
 @dataclass(frozen=True)
@@ -80,7 +73,6 @@ class NMPCProblem(Protocol):
     def states_of(self, w: np.ndarray) -> np.ndarray: ...
     def controls_of(self, w: np.ndarray) -> np.ndarray: ...
     def slack_of(self, w: np.ndarray) -> float: ...
-    def certificate_rows(self) -> np.ndarray: ...
 
 
 #: the oracle functions an ``nlpsol`` loads from a compiled library
@@ -107,11 +99,8 @@ class SolverBackend(ABC):
         w0: np.ndarray,
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
-        *,
-        accept: Accept | None = None,
     ) -> PlanResult:
-        """Solve from the primal guess ``w0`` (and multipliers, for a warm start); ``accept``
-        (an exact check of the states) is used by sqp-rti only."""
+        """Solve from the primal guess ``w0`` (and multipliers, for a warm start)."""
 
     def _key(self, *extra: Any) -> str:
         """What defines this backend's compiled functions (the codegen cache key)."""
@@ -243,8 +232,6 @@ class IpoptBackend(SolverBackend):
         w0: np.ndarray,
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
-        *,
-        accept: Accept | None = None,
     ) -> PlanResult:
         prob = self.problem
         args: dict[str, Any] = {
@@ -315,8 +302,6 @@ class FatropBackend(SolverBackend):
         w0: np.ndarray,
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
-        *,
-        accept: Accept | None = None,
     ) -> PlanResult:
         prob = self.problem
         t0 = time.perf_counter()
@@ -418,7 +403,6 @@ class SqpRtiBackend(SolverBackend):
         )
         self.qp = self._qp_solver()
         self._init_rows = problem.g_slice("init")
-        self._cert_rows = problem.certificate_rows()
         self._x0_cols = problem.w_slice("x0")
         self._p_x0 = problem._p_index["x0"]
         self._cold: IpoptBackend | None = None
@@ -482,14 +466,9 @@ class SqpRtiBackend(SolverBackend):
             "hess": hess,
         }
 
-    def feedback(self, x0: np.ndarray | None = None, *, accept: Accept | None = None) -> PlanResult:
+    def feedback(self, x0: np.ndarray | None = None) -> PlanResult:
         """Solve the prepared QP for the measured initial state ``x0`` (default: the one in
-        the prepared parameters), check the iterate, and return it.
-
-        An iterate is accepted when every constraint holds to ``constr_viol_tol``, or, with
-        ``accept``, when every row but the dual distance certificates holds and ``accept``
-        passes its states (status ``"rti_solved_exact"``): the exact geometry, not the
-        certificate that one linearisation left short, decides, and the step stays one QP."""
+        the prepared parameters), check the iterate, and return it."""
         if self._prepared is None:
             raise RuntimeError("SqpRtiBackend.feedback needs a prepare() first")
         lin, self._prepared = self._prepared, None
@@ -514,12 +493,9 @@ class SqpRtiBackend(SolverBackend):
             w, lam_g, lam_x = step
             f, g = self._eval(w, p)
             cost = float(f)
-            viol, rest = self._violation(w, np.asarray(g).ravel(), lin["lbg"])
+            viol = self._violation(w, np.asarray(g).ravel(), lin["lbg"])
             ok = viol <= cfg.constr_viol_tol
             status = "rti_solved" if ok else "rti_constraints_violated"
-            if not ok and accept is not None and rest <= cfg.constr_viol_tol:
-                ok = bool(accept(self.problem.states_of(w)))
-                status = "rti_solved_exact" if ok else status
             if ok or iterations >= cfg.rti_max_iter:
                 break
             lin = self._linearise(p, lin["lbg"], w, lam_g, lam_x)
@@ -565,19 +541,12 @@ class SqpRtiBackend(SolverBackend):
             return None
         return w + d, np.asarray(sol["lam_a"]).ravel(), np.asarray(sol["lam_x"]).ravel()
 
-    def _violation(self, w: np.ndarray, g: np.ndarray, lbg: np.ndarray) -> tuple[float, float]:
-        """The worst violation of the iterate, and the worst outside the dual distance
-        certificates (inf when not finite)."""
+    def _violation(self, w: np.ndarray, g: np.ndarray, lbg: np.ndarray) -> float:
         prob = self.problem
         viol_g = np.maximum(lbg - g, g - prob._ubg)
-        viol_w = float(np.max(np.maximum(prob._lbw - w, w - prob._ubw), initial=0.0))
-        worst = max(float(np.max(viol_g, initial=0.0)), viol_w)
-        viol_g[self._cert_rows] = 0.0
-        rest = max(float(np.max(viol_g, initial=0.0)), viol_w)
-        return (
-            worst if np.isfinite(worst) else math.inf,
-            rest if np.isfinite(rest) else math.inf,
-        )
+        viol_w = np.maximum(prob._lbw - w, w - prob._ubw)
+        worst = max(float(np.max(viol_g, initial=0.0)), float(np.max(viol_w, initial=0.0)))
+        return worst if np.isfinite(worst) else math.inf
 
     # ------------------------------------------------------------------ one call
     def solve(
@@ -587,8 +556,6 @@ class SqpRtiBackend(SolverBackend):
         w0: np.ndarray,
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
-        *,
-        accept: Accept | None = None,
     ) -> PlanResult:
         if lam_g0 is None or lam_x0 is None:
             # a cold start: no previous solution to iterate from, so solve to convergence
@@ -597,7 +564,7 @@ class SqpRtiBackend(SolverBackend):
                 self._cold = IpoptBackend(self.problem, warm=False)
             return self._cold.solve(p, lbg, w0)
         self.prepare(p, lbg, w0, lam_g0, lam_x0)
-        return self.feedback(accept=accept)
+        return self.feedback()
 
 
 def make_backend(problem: NMPCProblem) -> SolverBackend:

@@ -40,7 +40,7 @@ from planners.collision import (
     polygon_block,
     polygon_dual_guess,
 )
-from planners.nmpc.backends import Accept, SqpRtiBackend, StageStructure, make_backend
+from planners.nmpc.backends import SqpRtiBackend, StageStructure, make_backend
 from planners.nmpc.config import (
     EllipseSlot,
     NMPCConfig,
@@ -409,17 +409,6 @@ class NMPCProblem:
         """Indices of constraint block ``name`` (``init``, ``dyn3``, ``area2``, ``e0_4``, ...)."""
         return self._g_index[name]
 
-    def certificate_rows(self) -> np.ndarray:
-        """Rows of the obstacle blocks (``e{j}_{k}``, ``p{j}_{k}``): the dual distance
-        certificates (docs/math.md 2–3), which an exact geometric check of the states can
-        stand in for (``solve(..., accept=...)``)."""
-        rows = [
-            idx
-            for name, idx in self._g_index.items()
-            if name[:1] in ("e", "p") and name[1:2].isdigit() and "/" not in name
-        ]
-        return np.sort(np.concatenate(rows)) if rows else np.zeros(0, dtype=int)
-
     def states_of(self, w: np.ndarray) -> np.ndarray:
         """``(N+1, nx)`` states of a primal vector."""
         return np.stack([w[self._w_index[f"x{k}"]] for k in range(self.N + 1)])
@@ -632,18 +621,10 @@ class NMPCProblem:
         w0: np.ndarray,
         lam_g0: np.ndarray | None = None,
         lam_x0: np.ndarray | None = None,
-        *,
-        accept: Accept | None = None,
     ) -> PlanResult:
         """Solve once from the primal guess ``w0`` (and multipliers, when given), with the
-        configured backend (``NMPCConfig.backend``).
-
-        ``accept``: an exact check of a plan's states (``(N+1, nx)``, row 0 the initial
-        state; True when they keep every obstacle constraint with the exact geometry). The
-        sqp-rti backend then accepts an iterate whose only violated rows are the dual
-        distance certificates (:meth:`certificate_rows`) when the check passes, instead of
-        iterating again; the other backends ignore it."""
-        return self.backend.solve(p, lbg, w0, lam_g0, lam_x0, accept=accept)
+        configured backend (``NMPCConfig.backend``)."""
+        return self.backend.solve(p, lbg, w0, lam_g0, lam_x0)
 
     def prepare(
         self,
@@ -663,17 +644,16 @@ class NMPCProblem:
             )
         return backend.prepare(p, lbg, w0, lam_g0, lam_x0)
 
-    def feedback(self, x0: np.ndarray, *, accept: Accept | None = None) -> PlanResult:
+    def feedback(self, x0: np.ndarray) -> PlanResult:
         """sqp-rti's feedback phase: the QP of the last :meth:`prepare` for the measured
-        initial state ``x0``, and the constraint check of the new iterate (``accept`` as in
-        :meth:`solve`)."""
+        initial state ``x0``, and the constraint check of the new iterate."""
         backend = self.backend
         if not isinstance(backend, SqpRtiBackend):
             raise ValueError(
                 "prepare/feedback split the sqp-rti backend's step; this problem's backend is "
                 f"{self.config.backend!r} (NMPCConfig(backend='sqp-rti'))"
             )
-        return backend.feedback(x0, accept=accept)
+        return backend.feedback(x0)
 
 
 def _pad_halfspaces(A: np.ndarray, b: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:

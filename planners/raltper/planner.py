@@ -113,7 +113,6 @@ class RaltperPlanner:
         self.M = cfg.contingency_horizon if cfg.contingency else self.N
         self.scenario = scenario
         self.stats = dict.fromkeys(STATS_KEYS, 0)
-        self._exact_memo: tuple[CycleObstacles, bytes, bool] | None = None
         self.reset(scenario)
 
     # ------------------------------------------------------------------ episode setup
@@ -360,9 +359,7 @@ class RaltperPlanner:
             "lam_x0": lam_x0,
         }
         cpu0 = time.process_time()
-        res = self.problem.solve(
-            p, lbg, w0, lam_g0, lam_x0, accept=lambda states: self._exact_ok(states, obstacles)
-        )
+        res = self.problem.solve(p, lbg, w0, lam_g0, lam_x0)
         cpu_ms = 1e3 * (time.process_time() - cpu0)
         self.stats["solves"] += 1
         self.stats["cap_hits"] += int(res.cap_hit)
@@ -372,16 +369,6 @@ class RaltperPlanner:
         if lam_g0 is not None:
             self._check_speed(cpu_ms)
         return res
-
-    def _exact_ok(self, states: np.ndarray, obstacles: CycleObstacles) -> bool:
-        """Whether a plan's states (row 0 the current state) keep the NLP's constraints with
-        the exact geometry; the last answer is remembered, so that the check of the plan the
-        solver returns is not made twice."""
-        key = np.asarray(states, dtype=float).tobytes()
-        memo = self._exact_memo
-        if memo is None or memo[0] is not obstacles or memo[1] != key:
-            self._exact_memo = memo = (obstacles, key, self.safety.check(states[1:], obstacles).ok)
-        return memo[2]
 
     def _check_speed(self, cpu_ms: float) -> None:
         key = id(self.problem)
@@ -437,7 +424,7 @@ class RaltperPlanner:
         (the least-violating soft plan) or "brake" (see the module docstring)."""
         cfg, model, dt = self.config, self.model, self.dt
         feasible = res.feasible
-        if feasible and not self._exact_ok(res.states, obstacles):
+        if feasible and not self.safety.check(res.states[1:], obstacles).ok:
             self.stats["check_failures"] += 1
             feasible = False
         stored, self._stored = self._stored, None

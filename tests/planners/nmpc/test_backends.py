@@ -152,47 +152,6 @@ def test_sqp_rti_rejects_an_iterate_that_violates_the_constraints() -> None:
     assert res4.success and 1 < res4.iterations <= 4
 
 
-def test_sqp_rti_lets_an_exact_check_stand_in_for_the_dual_certificates() -> None:
-    """Warm duals 1.5 times too large: after one QP only the obstacle blocks (the dual
-    distance certificates) are violated. Given ``accept``, the iterate's states are checked
-    once and the exact check decides; without it the iterate is rejected. An iterate that
-    meets every row never calls it."""
-    prob = _problem("sqp-rti", rti_max_iter=1)
-    x = np.zeros(3)
-    prev = prob.solve(*_cycle(prob, x))
-    p, lbg, w0, lam_g0, lam_x0 = _cycle(prob, x, prev)
-    calls: list[np.ndarray] = []
-
-    def check(answer: bool) -> Any:
-        def accept(states: np.ndarray) -> bool:
-            calls.append(states)
-            return answer
-
-        return accept
-
-    assert prob.solve(p, lbg, w0, lam_g0, lam_x0, accept=check(True)).status == "rti_solved"
-    assert calls == []
-    scaled = w0.copy()
-    for k in range(1, N + 1):
-        for name in (f"e0_lam{k}", f"e0_mu{k}"):
-            scaled[prob.w_slice(name)] *= 1.5
-    res = prob.solve(p, lbg, scaled, lam_g0, lam_x0, accept=check(True))
-    assert res.success and res.status == "rti_solved_exact" and res.iterations == 1
-    assert len(calls) == 1 and calls[0].shape == (N + 1, 3)
-    np.testing.assert_array_equal(calls[0], res.states)
-    g = np.asarray(prob.backend._eval(res.w, p)[1]).ravel()  # type: ignore[attr-defined]
-    viol = np.maximum(lbg - g, g - prob._ubg)
-    cert = prob.certificate_rows()
-    assert np.max(viol[cert]) > prob.config.constr_viol_tol  # the certificate is short
-    viol[cert] = 0.0
-    assert np.max(viol) <= prob.config.constr_viol_tol  # everything else holds
-    refused = prob.solve(p, lbg, scaled, lam_g0, lam_x0, accept=check(False))
-    assert not refused.success and refused.status == "rti_constraints_violated"
-    plain = prob.solve(p, lbg, scaled, lam_g0, lam_x0)
-    assert not plain.success and plain.status == "rti_constraints_violated"
-    assert len(calls) == 2
-
-
 def test_backend_classes_are_chosen_by_name() -> None:
     kinds = {"ipopt": IpoptBackend, "fatrop": FatropBackend, "sqp-rti": SqpRtiBackend}
     for name, cls in kinds.items():
