@@ -3,6 +3,8 @@ kept contingency is risk-feasible (checked here independently with the exact geo
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -158,30 +160,28 @@ def test_a_corner_a_millimetre_off_the_lane_fails_the_check() -> None:
     assert not check.check(outside, None).ok
 
 
-def test_backing_off_verifies_where_braking_in_place_is_hit() -> None:
-    """A walker on the ego's line walks towards it: braking in place is hit within the
-    contingency horizon, backing off (the differential drive's "retreat") is not."""
-    from planners.nmpc import EllipseSlot
-    from planners.prediction import ObstaclePrediction
-    from planners.raltper.tracking import CycleObstacles
-
+def _lane_planner() -> tuple[Any, Any]:
+    """The paper lane's env and its planner after one step (seed 0)."""
     env = gym.make("RaltperLane-v0")
     policy = RaltperPolicy.from_env(env)
     obs, _ = env.reset(seed=0)
     policy.predict(obs)
     planner = policy.planners[0]
     assert planner is not None
-    m = planner.M
-    steps = np.arange(1, m + 1)[:, None]
-    # 3.5 m ahead on the ego's line (y = 0), walking at 0.5 m/s towards it: it reaches
-    # x = 0.5 m, within the stopped ego's front (x = 1.5 m), and not an ego backed off to -3 m
-    means = np.array([3.5, 0.0]) + steps * planner.dt * np.array([-0.5, 0.0])
-    covs = np.repeat((0.01 * np.eye(2))[None], m, axis=0)
-    slot = EllipseSlot(means, covs, 1.0, 0.35)
+    return env, planner
+
+
+def _one_walker(planner: Any, means: np.ndarray, covs: np.ndarray, **extra: Any) -> Any:
+    """The cycle's obstacles for one walker (κ = 1, d_min 0.35 m) predicted over the
+    contingency horizon as ``means`` / ``covs``."""
+    from planners.nmpc import EllipseSlot
+    from planners.prediction import ObstaclePrediction
+    from planners.raltper.tracking import CycleObstacles
+
     n = planner.N
-    obstacles = CycleObstacles(
+    return CycleObstacles(
         slots=[EllipseSlot(means[:n], covs[:n], 1.0, 0.35)],
-        long=[(slot, ObstaclePrediction(means, covs))],
+        long=[(EllipseSlot(means, covs, 1.0, 0.35), ObstaclePrediction(means, covs))],
         means=means[None, :n],
         covs=covs[None, :n],
         d_min=np.array([0.35]),
@@ -189,7 +189,20 @@ def test_backing_off_verifies_where_braking_in_place_is_hit() -> None:
         kappa=1.0,
         step_alpha=0.1,
         dropouts=0,
+        **extra,
     )
+
+
+def test_backing_off_verifies_where_braking_in_place_is_hit() -> None:
+    """A walker on the ego's line walks towards it: braking in place is hit within the
+    contingency horizon, backing off (the differential drive's "retreat") is not."""
+    env, planner = _lane_planner()
+    m = planner.M
+    steps = np.arange(1, m + 1)[:, None]
+    # 3.5 m ahead on the ego's line (y = 0), walking at 0.5 m/s towards it: it reaches
+    # x = 0.5 m, within the stopped ego's front (x = 1.5 m), and not an ego backed off to -3 m
+    means = np.array([3.5, 0.0]) + steps * planner.dt * np.array([-0.5, 0.0])
+    obstacles = _one_walker(planner, means, np.repeat((0.01 * np.eye(2))[None], m, axis=0))
     x0 = np.zeros(3)
     nothing = np.zeros((0, 2))
     brake, first = planner._verified(x0, [("brake", nothing)], obstacles, start_is_step=False)
@@ -209,36 +222,17 @@ def test_following_a_walker_keeps_a_gap_its_stopping_cannot_close() -> None:
     import dataclasses
 
     from planners.nmpc import EllipseSlot
-    from planners.prediction import ObstaclePrediction
-    from planners.raltper.tracking import CycleObstacles
 
-    env = gym.make("RaltperLane-v0")
-    policy = RaltperPolicy.from_env(env)
-    obs, _ = env.reset(seed=0)
-    policy.predict(obs)
-    planner = policy.planners[0]
-    assert planner is not None
-    m, n = planner.M, planner.N
+    env, planner = _lane_planner()
+    m = planner.M
     steps = np.arange(1, m + 1)[:, None]
     # the ego front is at x = 1.5 m, 1.7 m after a step at 2 m/s; the walker (d_min 0.35 m,
     # κσ 0.01 m) is at 2.0 m now, 2.1 m after a step: a 0.04 m gap to the predicted walker's
     # reach at step 1 that only grows, and -0.06 m to the walker stopped at 2.0 m
     means = np.array([2.0, 0.0]) + steps * planner.dt * np.array([1.0, 0.0])
     covs = np.repeat((1e-4 * np.eye(2))[None], m, axis=0)
-    slot = EllipseSlot(means, covs, 1.0, 0.35)
     stopped = EllipseSlot(np.tile([2.0, 0.0], (m, 1)), covs, 1.0, 0.35)
-    obstacles = CycleObstacles(
-        slots=[EllipseSlot(means[:n], covs[:n], 1.0, 0.35)],
-        long=[(slot, ObstaclePrediction(means, covs))],
-        means=means[None, :n],
-        covs=covs[None, :n],
-        d_min=np.array([0.35]),
-        slot_ids=np.array([0]),
-        kappa=1.0,
-        step_alpha=0.1,
-        dropouts=0,
-        stopped=[stopped],
-    )
+    obstacles = _one_walker(planner, means, covs, stopped=[stopped])
     x1 = planner.model.step(np.zeros(3), np.array([2.0, 0.0]), planner.dt)
     brake = [("brake", np.zeros((0, 2)))]
     held, first = planner._verified(x1, brake, obstacles, start_is_step=True)
