@@ -33,7 +33,7 @@ from raltper_gym.envs.observation import (
 from raltper_gym.geometry import Ellipse, Polygon
 from raltper_gym.scenarios import Scenario
 
-__all__ = ["CycleObstacles", "ObstacleTracks"]
+__all__ = ["CycleObstacles", "ObstacleTracks", "stop_hypothesis"]
 
 
 @dataclass(frozen=True)
@@ -178,7 +178,7 @@ class ObstacleTracks:
                 slot = EllipseSlot(pred.means, cov, kap, d_min)
                 slots[tid] = EllipseSlot(pred.means[:horizon], cov[:horizon], kap, d_min)
                 if cfg.stop_hypothesis:
-                    stopped.append(self._stopped(pred, kap, d_min))
+                    stopped.append(stop_hypothesis(pred.means, cov, kap, d_min))
             long_preds.append((slot, pred))
             means.append(pred.means[:horizon])
             covs.append(pred.covs[:horizon])
@@ -197,24 +197,6 @@ class ObstacleTracks:
             stopped=stopped,
         )
 
-    def _stopped(self, pred: ObstaclePrediction, kappa: float, d_min: float) -> EllipseSlot:
-        """The stop hypothesis of a walker (docs/math.md 8): it stops walking now — each
-        predicted mean loses its progress, from the current estimate (the prediction's step 1
-        less one step of its motion), along the walker's direction of travel (the direction
-        of the prediction's last step, where a lane walker's drift back to its line has died
-        out) and keeps its motion across it (that drift) — with the covariance of step 1 on
-        every row (zero covariances when the planner is not risk-aware)."""
-        means = np.asarray(pred.means, dtype=float)
-        rows = len(means)
-        here = means[0] - (means[1] - means[0]) if rows > 1 else means[0]
-        travel = means[-1] - means[-2] if rows > 1 else np.zeros(2)
-        norm = float(np.hypot(*travel))
-        if norm > 1e-9:
-            u = travel / norm
-            means = means - np.outer((means - here) @ u, u)
-        cov = np.asarray(pred.covs, dtype=float)[0] if self.config.risk_aware else np.zeros((2, 2))
-        return EllipseSlot(means, np.repeat(cov[None], rows, axis=0), kappa, d_min)
-
     def with_intent(self, pred: ObstaclePrediction) -> ObstaclePrediction:
         """``pred`` with the entering-intent hypothesis (``RaltperConfig.intent_speed``): a
         pedestrian standing outside the drivable area, at most ``intent_range`` beyond its
@@ -231,7 +213,7 @@ class ObstacleTracks:
         area = self.scenario.drivable
         norms = np.hypot(area.A[:, 0], area.A[:, 1])
         # where the walk starts: the predicted position before step 1
-        start = pred.means[0] - (pred.means[1] - pred.means[0])
+        start = _estimate_now(pred.means)
         out = (area.A @ start - area.b) / norms  # signed distance beyond each face
         face = int(np.argmax(out))
         if not 0.0 < out[face] <= cfg.intent_range:
@@ -260,3 +242,29 @@ class ObstacleTracks:
                 self._birth_options[i] = {"initial_velocity": (v * math.cos(h), v * math.sin(h))}
             else:  # CTRV trackers: start at the observed heading and speed
                 self._birth_options[i] = {"initial_heading": h, "initial_speed": v}
+
+
+def _estimate_now(means: np.ndarray) -> np.ndarray:
+    """The obstacle's current position as its prediction implies it: step 1 less one step of
+    its predicted motion (step 1 itself for a one-step prediction)."""
+    means = np.asarray(means, dtype=float)
+    return means[0] - (means[1] - means[0]) if len(means) > 1 else means[0]
+
+
+def stop_hypothesis(means: np.ndarray, covs: np.ndarray, kappa: float, d_min: float) -> EllipseSlot:
+    """The stop hypothesis of a walker (docs/math.md 8) from its prediction ``means`` /
+    ``covs`` (the ones its risk slot uses): it stops walking now — each predicted mean loses
+    its progress, from the current estimate, along the walker's direction of travel (the
+    direction of the prediction's last step, where a lane walker's drift back to its line has
+    died out) and keeps its motion across it (that drift) — with the covariance of step 1 on
+    every row."""
+    means = np.asarray(means, dtype=float)
+    rows = len(means)
+    here = _estimate_now(means)
+    travel = means[-1] - means[-2] if rows > 1 else np.zeros(2)
+    norm = float(np.hypot(*travel))
+    if norm > 1e-9:
+        u = travel / norm
+        means = means - np.outer((means - here) @ u, u)
+    cov = np.asarray(covs, dtype=float)[0]
+    return EllipseSlot(means, np.repeat(cov[None], rows, axis=0), kappa, d_min)

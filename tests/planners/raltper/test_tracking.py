@@ -18,7 +18,7 @@ import pytest
 import raltper_gym  # noqa: F401  (registers the env ids)
 from planners import RaltperConfig
 from planners.prediction import ObstaclePrediction
-from planners.raltper.tracking import ObstacleTracks
+from planners.raltper.tracking import ObstacleTracks, stop_hypothesis
 
 DT = 0.1
 
@@ -72,13 +72,12 @@ def test_intent_settings_are_checked() -> None:
 
 
 def test_the_stop_hypothesis_holds_the_walker_where_it_is_and_keeps_its_drift() -> None:
-    tracks = _tracks(RaltperConfig())
     n = 30
     steps = np.arange(1, n + 1)[:, None]
     # walking along +x at 1 m/s from (5, 1.0), drifting back to its line y = 1.15
     means = np.column_stack([5.0 + steps[:, 0] * DT, 1.15 - 0.15 * 0.7 ** steps[:, 0]])
     covs = np.repeat((0.05**2 * np.eye(2))[None], n, axis=0) * steps[:, :, None]
-    slot = tracks._stopped(ObstaclePrediction(means, covs), 2.0, 0.35)
+    slot = stop_hypothesis(means, covs, 2.0, 0.35)
     here = means[0] - (means[1] - means[0])
     # it no longer advances along its travel
     np.testing.assert_allclose(slot.means[:, 0], here[0], atol=1e-5)
@@ -87,7 +86,9 @@ def test_the_stop_hypothesis_holds_the_walker_where_it_is_and_keeps_its_drift() 
     assert (slot.kappa, slot.d_min) == (2.0, 0.35)
     # a walker standing still: the hypothesis is its prediction
     still = _standing((12.0, 1.0))
-    np.testing.assert_allclose(tracks._stopped(still, 2.0, 0.35).means, still.means)
+    np.testing.assert_allclose(
+        stop_hypothesis(still.means, still.covs, 2.0, 0.35).means, still.means
+    )
 
 
 def test_every_observed_pedestrian_gets_a_stop_hypothesis_unless_it_is_off() -> None:
