@@ -22,6 +22,7 @@ from raltper_gym.geometry import Ellipse
 
 __all__ = [
     "COV_EIG_FLOOR",
+    "BudgetSplit",
     "RiskAllocation",
     "RiskBound",
     "RiskRegion",
@@ -30,10 +31,12 @@ __all__ = [
     "check_covariance",
     "kappa",
     "risk_region",
+    "split_budget",
 ]
 
 RiskBound = Literal["ellipse", "halfspace"]
 RiskAllocation = Literal["per_step", "horizon"]
+BudgetSplit = Literal["uniform", "reachable"]
 
 #: eigenvalues of a covariance below this (m²) are raised to it, so that Σ⁻¹ exists
 COV_EIG_FLOOR = 1e-10
@@ -105,6 +108,27 @@ def allocate_alpha(
             raise ValueError("horizon and n_obstacles must be >= 1 for 'horizon' allocation")
         return a / (horizon * n_obstacles)
     raise ValueError(f"allocation must be 'per_step' or 'horizon', got {allocation!r}")
+
+
+def split_budget(beta: float, pairs: int, reachable: int, far_share: float) -> tuple[float, float]:
+    """``(α_reachable, α_far)``: a risk budget ``beta`` split over ``pairs`` (step, obstacle)
+    chance constraints of which ``reachable`` can be reached (docs/math.md 5).
+
+    Each unreachable pair gets ``α_far = far_share · β / pairs`` and the reachable ones share
+    the rest equally, so the allocations sum to ``beta`` (Boole's inequality then bounds the
+    plan's probability of any collision by ``beta``); with every pair reachable (or none) it is
+    the uniform split ``β / pairs``. ``far_share`` in (0, 1].
+    """
+    b = check_alpha(beta)
+    if pairs < 1 or not 0 <= reachable <= pairs:
+        raise ValueError(f"need pairs >= 1 and 0 <= reachable <= pairs, got {pairs}, {reachable}")
+    if not 0.0 < far_share <= 1.0:
+        raise ValueError(f"far_share must lie in (0, 1], got {far_share!r}")
+    uniform = b / pairs
+    if reachable in (0, pairs):
+        return uniform, uniform
+    far = far_share * uniform
+    return (b - (pairs - reachable) * far) / reachable, far
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from planners.hybrid_astar import HybridAStarConfig
 from planners.layered import LayeredConfig
 from planners.nmpc import NMPCConfig
 from planners.prediction import TrackerKind
-from planners.risk import RiskAllocation, RiskBound, check_alpha
+from planners.risk import BudgetSplit, RiskAllocation, RiskBound, check_alpha
 
 __all__ = ["MAX_HORIZON", "RaltperConfig"]
 
@@ -40,7 +40,14 @@ class RaltperConfig(LayeredConfig):
     #: step and each observed dynamic obstacle gets ``β / (N · n_obstacles)`` (Boole), and
     #: ``alpha`` / ``risk_allocation`` are not used; None = the paper's per-step α
     risk_budget: float | None = None
-    risk_bound: RiskBound = "ellipse"  #: "ellipse" (paper) or "halfspace" (extension)
+    #: how β is split (``risk_budget`` only): "reachable" gives the (step, obstacle) pairs the
+    #: ego cannot reach by then at its top speed a thousandth of the uniform share and the
+    #: reachable pairs the rest (docs/math.md 5); "uniform": ``β / (N · n_obstacles)`` each
+    budget_split: BudgetSplit = "reachable"
+    #: "ellipse" (paper: κ = sqrt(−2 ln α)) or "halfspace" (extension: κ = Φ⁻¹(1 − α), the
+    #: same guarantee, less conservative; docs/math.md 2); None: "halfspace" with a
+    #: ``risk_budget``, else "ellipse" (the paper's per-step α)
+    risk_bound: RiskBound | None = None
     #: how α is spread: "per_step" (paper: α per step and obstacle) or "horizon" (α over
     #: the whole plan, split over steps and obstacle slots)
     risk_allocation: RiskAllocation = "per_step"
@@ -134,6 +141,14 @@ class RaltperConfig(LayeredConfig):
                 "RaltperConfig.contingency_steps must be >= 1 or None, got "
                 f"{self.contingency_steps}"
             )
+
+    @property
+    def bound(self) -> RiskBound:
+        """The risk bound in use: ``risk_bound``, or by default "halfspace" with a
+        ``risk_budget`` and "ellipse" (the paper) without."""
+        if self.risk_bound is not None:
+            return self.risk_bound
+        return "halfspace" if self.risk_budget is not None else "ellipse"
 
     @property
     def contingency_horizon(self) -> int:

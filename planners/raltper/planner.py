@@ -162,6 +162,7 @@ class RaltperPlanner:
         ]
         self._static_ellipse_slots = [self._static_ellipse_slot(s) for s in static_ellipses]
         self.reference = ReferencePath(self.model, sc, cfg, plan_footprint, self.N, self.dt)
+        self.safety = SafetyCheck(sc, self.footprint, cfg.static_margin)
         self.obstacles = ObstacleTracks(
             cfg,
             sc,
@@ -170,8 +171,9 @@ class RaltperPlanner:
             self.dynamic_shape,
             self._measurement_std,
             self._step_alpha,
+            ego_speed=self.model.max_speed,
+            ego_reach=self.safety.reach,
         )
-        self.safety = SafetyCheck(sc, self.footprint, cfg.static_margin)
         self.watchdog = ProgressWatchdog(cfg.stall_time_s, cfg.stall_progress_m, sc.goal_tolerance)
         self._prev: PlanResult | None = None
         self._stored: Contingency | None = None

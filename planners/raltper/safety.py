@@ -74,7 +74,8 @@ class SafetyCheck:
         # bounding circles (centre, radius) of the static obstacles and of the footprint: a
         # pair whose circles are far apart needs no exact distance (docs/math.md 8)
         self._static_circles = [_circle(shape) for shape in self._static]
-        self._reach = (
+        #: how far the footprint reaches from the reference point (m)
+        self.reach = (
             float(footprint.radius)
             if isinstance(footprint, Disk)
             else float(np.max(np.hypot(*np.asarray(footprint.vertices).T)))
@@ -120,7 +121,7 @@ class SafetyCheck:
             # corner 1 mm outside already ends an episode
             margins = [float(np.min(area.b - inner - corners @ area.A.T)) - _TOL + _AREA_TOL]
             for shape, (c, r) in zip(self._static, self._static_circles, strict=True):
-                lower = float(np.hypot(x[0] - c[0], x[1] - c[1])) - r - self._reach
+                lower = float(np.hypot(x[0] - c[0], x[1] - c[1])) - r - self.reach
                 if lower - self.static_margin > _FAR:
                     margins.append(lower - self.static_margin)  # a lower bound, far from 0
                 else:
@@ -128,7 +129,7 @@ class SafetyCheck:
             if hard is None and min(margins) < -_TOL:
                 hard = k + 1
             margins += [
-                _dynamic_margin(ego, slot, k, x, self._reach, radius)
+                _dynamic_margin(ego, slot, k, x, self.reach, radius)
                 for slot, radius in zip(dynamic, radii, strict=True)
             ]
             m = min(margins)

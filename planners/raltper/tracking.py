@@ -23,6 +23,7 @@ from planners.nmpc import EllipseSlot, PolygonSlot
 from planners.prediction import MultiObstacleTracker, ObstaclePrediction, make_tracker
 from planners.raltper.config import RaltperConfig
 from raltper_gym.envs.observation import (
+    EGO,
     OBSTACLES,
     OBSTACLES_HEADING,
     OBSTACLES_ID,
@@ -34,6 +35,10 @@ from raltper_gym.geometry import Ellipse, Polygon
 from raltper_gym.scenarios import Scenario
 
 __all__ = ["CycleObstacles", "ObstacleTracks", "stop_hypothesis"]
+
+#: the share of the uniform budget ``β / (N · n)`` an unreachable (step, obstacle) pair gets
+#: with ``budget_split="reachable"`` (docs/math.md 5)
+_FAR_SHARE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,9 @@ class ObstacleTracks:
         shape: Literal["disk", "box"],
         measurement_noise_std: float | None,
         step_alpha: Any,
+        *,
+        ego_speed: float | None = None,
+        ego_reach: float = 0.0,
     ) -> None:
         self.config = config
         self.scenario = scenario
@@ -89,6 +97,10 @@ class ObstacleTracks:
         self.shape = shape
         self._measurement_std = measurement_noise_std
         self._step_alpha = step_alpha  # callable: n_observed -> α per chance constraint
+        #: the ego's top speed (m/s; None: every pair counts as reachable) and how far its
+        #: footprint reaches from its reference point (m), for the budget split
+        self.ego_speed = ego_speed
+        self.ego_reach = float(ego_reach)
         self.tracks = MultiObstacleTracker(self._make_tracker, by_index=True, factory_takes_id=True)
         self._birth_options: dict[int, dict[str, Any]] = {}
         #: the obstacle id each slot's track belongs to (observation key "obstacles_id")
@@ -147,36 +159,41 @@ class ObstacleTracks:
         self.tracks.update(meas, mask)
         n_observed = int(np.count_nonzero(mask))
         cfg = self.config
+        preds: list[tuple[int, ObstaclePrediction, float]] = []
+        for tid, pred in self.tracks.predict(max(horizon, long), self.dt):
+            if tid >= k or not mask[tid]:
+                continue
+            r = self.prior(tid)[0]
+            margin = cfg.margin if cfg.risk_aware else cfg.nominal_margin
+            preds.append((tid, pred if boxes else self.with_intent(pred), r + margin))
         alpha = self._step_alpha(n_observed) if cfg.risk_aware else math.nan
+        # (κ_row / κ)² of each obstacle's rows: 1, or larger where the budget split gives an
+        # unreachable pair less than the reachable ones (docs/math.md 5)
+        scales = [np.ones(pred.horizon) for _, pred, _ in preds]
+        if cfg.risk_aware and cfg.risk_budget is not None and cfg.budget_split == "reachable":
+            alpha, scales = self._split(obs, preds, size if boxes else None, horizon)
         kap = self._kappa(alpha)
         slots: list[EllipseSlot | PolygonSlot | None] = [None] * k
         long_preds: list[tuple[EllipseSlot | PolygonSlot, ObstaclePrediction]] = []
         means, covs, radii, observed = [], [], [], []
         stopped: list[EllipseSlot] = []
-        for tid, pred in self.tracks.predict(max(horizon, long), self.dt):
-            if tid >= k or not mask[tid]:
-                continue
-            r = self.prior(tid)[0]
-            if not boxes:
-                pred = self.with_intent(pred)
-            if cfg.risk_aware:
-                d_min = r + cfg.margin
-                cov = pred.covs
-            else:  # mean predictions, a fixed buffer (0 for the plain nominal MPC)
-                d_min = r + cfg.nominal_margin
-                cov = np.zeros_like(pred.covs)
+        for (tid, pred, d_min), scale in zip(preds, scales, strict=True):
+            # risk-aware: the tracker's covariances; else mean predictions with a fixed
+            # buffer in d_min (0 for the plain nominal MPC)
+            cov = pred.covs if cfg.risk_aware else np.zeros_like(pred.covs)
+            region = cov * scale[:, None, None]
             slot: EllipseSlot | PolygonSlot
             if boxes:
                 body = Polygon.rectangle(
                     float(size[tid, 0]), float(size[tid, 1]), heading=float(heading[tid])
                 )
-                slot = PolygonSlot(body.A, body.b, pred.means, cov, kap, d_min)
+                slot = PolygonSlot(body.A, body.b, pred.means, region, kap, d_min)
                 slots[tid] = PolygonSlot(
-                    body.A, body.b, pred.means[:horizon], cov[:horizon], kap, d_min
+                    body.A, body.b, pred.means[:horizon], region[:horizon], kap, d_min
                 )
             else:
-                slot = EllipseSlot(pred.means, cov, kap, d_min)
-                slots[tid] = EllipseSlot(pred.means[:horizon], cov[:horizon], kap, d_min)
+                slot = EllipseSlot(pred.means, region, kap, d_min)
+                slots[tid] = EllipseSlot(pred.means[:horizon], region[:horizon], kap, d_min)
                 if cfg.stop_hypothesis:
                     stopped.append(stop_hypothesis(pred.means, cov, kap, d_min))
             long_preds.append((slot, pred))
@@ -196,6 +213,49 @@ class ObstacleTracks:
             dropouts=int(self.tracks.last_dropouts),
             stopped=stopped,
         )
+
+    def _split(
+        self,
+        obs: dict[str, np.ndarray],
+        preds: list[tuple[int, ObstaclePrediction, float]],
+        size: np.ndarray | None,
+        horizon: int,
+    ) -> tuple[float, list[np.ndarray]]:
+        """The reachable split of the risk budget (docs/math.md 5): ``(α of a reachable
+        pair, per obstacle the (κ_row / κ)² of its prediction rows)``.
+
+        Row ``k`` (plan step ``k + 1``) of an obstacle is unreachable when its mean is farther
+        from the ego's position now than the ego can drive in ``k + 1`` steps at its top speed,
+        plus the footprint's reach, ``d_min`` and the obstacle's κ-region at the unreachable
+        pairs' κ (its largest standard deviation times κ; a car's rectangle reaches its
+        circumradius further, its corners √2 κσ). The ``N · n`` pairs of the horizon are split
+        by :func:`~planners.risk.split_budget`; rows beyond the horizon (the contingency's)
+        get the same α as a horizon row of their kind.
+        """
+        from planners.risk import kappa, split_budget
+
+        cfg = self.config
+        beta = float(cfg.risk_budget)  # type: ignore[arg-type]
+        pairs = horizon * max(1, len(preds))
+        uniform = beta / pairs
+        if self.ego_speed is None or not preds:
+            return uniform, [np.ones(pred.horizon) for _, pred, _ in preds]
+        far = _FAR_SHARE * uniform
+        kap_far = kappa(far, cfg.bound)
+        ego = np.asarray(obs[EGO], dtype=float).reshape(-1)[:2]
+        reachable = []
+        for tid, pred, d_min in preds:
+            rows = np.arange(1, pred.horizon + 1, dtype=float)
+            sigma = np.sqrt(np.max(np.linalg.eigvalsh(pred.covs), axis=1))
+            extent = self.ego_reach + d_min + kap_far * sigma
+            if size is not None:  # a car: its rectangle's circumradius, corners √2 κσ
+                extent += 0.5 * float(np.hypot(*size[tid])) + (math.sqrt(2) - 1) * kap_far * sigma
+            gap = np.hypot(*(pred.means - ego).T)
+            reachable.append(gap <= self.ego_speed * rows * self.dt + extent)
+        n_near = int(sum(np.count_nonzero(r[:horizon]) for r in reachable))
+        near, far = split_budget(beta, pairs, n_near, _FAR_SHARE)
+        ratio = (kap_far / kappa(near, cfg.bound)) ** 2 if far < near else 1.0
+        return near, [np.where(r, 1.0, ratio) for r in reachable]
 
     def with_intent(self, pred: ObstaclePrediction) -> ObstaclePrediction:
         """``pred`` with the entering-intent hypothesis (``RaltperConfig.intent_speed``): a
@@ -227,7 +287,7 @@ class ObstacleTracks:
 
         if not self.config.risk_aware:
             return 0.0
-        return kappa(alpha, self.config.risk_bound)
+        return kappa(alpha, self.config.bound)
 
     def _note_births(
         self, meas: np.ndarray, mask: np.ndarray, heading: np.ndarray, speed: np.ndarray

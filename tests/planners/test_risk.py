@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy.stats import chi2, norm
 
 from planners.risk import (
@@ -14,6 +16,7 @@ from planners.risk import (
     check_covariance,
     kappa,
     risk_region,
+    split_budget,
 )
 
 SIGMA = np.array([[2.0, 0.5], [0.5, 1.0]])
@@ -89,3 +92,35 @@ def test_horizon_allocation() -> None:
     assert allocate_alpha(0.1, 20, 2, "horizon") == pytest.approx(0.1 / 40)
     with pytest.raises(ValueError, match="allocation"):
         allocate_alpha(0.1, 20, 2, "sometimes")  # type: ignore[arg-type]
+
+
+@given(
+    beta=st.floats(1e-4, 0.5),
+    pairs=st.integers(1, 400),
+    frac=st.floats(0.0, 1.0),
+    share=st.floats(1e-6, 1.0),
+)
+def test_the_budget_split_spends_exactly_beta(
+    beta: float, pairs: int, frac: float, share: float
+) -> None:
+    reachable = round(frac * pairs)
+    near, far = split_budget(beta, pairs, reachable, share)
+    # Boole: the allocations of the N · n pairs sum to β, so the plan collides w.p. <= β
+    total = reachable * near + (pairs - reachable) * far
+    assert total == pytest.approx(beta, rel=1e-9)
+    # the reachable pairs never get less than the uniform share, the far ones never more
+    assert near >= beta / pairs * (1 - 1e-12) >= far * (1 - 1e-12)
+    if reachable in (0, pairs):
+        assert near == far == pytest.approx(beta / pairs)
+    else:
+        assert far == pytest.approx(share * beta / pairs)
+
+
+def test_the_budget_split_refuses_bad_counts() -> None:
+    assert split_budget(0.05, 60, 30, 1e-3)[0] == pytest.approx((0.05 - 30 * 0.05e-3 / 60) / 30)
+    with pytest.raises(ValueError, match="reachable <= pairs"):
+        split_budget(0.05, 10, 11, 1e-3)
+    with pytest.raises(ValueError, match="far_share"):
+        split_budget(0.05, 10, 5, 0.0)
+    with pytest.raises(ValueError, match="alpha must lie"):
+        split_budget(1.5, 10, 5, 1e-3)

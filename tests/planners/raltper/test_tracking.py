@@ -7,6 +7,9 @@ predicted to step in now, along the nearest face's inward normal at
 The stop hypothesis: each observed pedestrian also as if it stopped walking now (its
 progress along its direction of travel removed, its drift across kept, the current
 covariance held), which the contingency is checked against besides the prediction.
+
+The reachable budget split: with a risk budget β, a (step, obstacle) pair the ego cannot
+reach by then gets a thousandth of the uniform share, the reachable pairs share the rest.
 """
 
 from __future__ import annotations
@@ -14,11 +17,13 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy.stats import norm
 
 import raltper_gym  # noqa: F401  (registers the env ids)
 from planners import RaltperConfig
 from planners.prediction import ObstaclePrediction
 from planners.raltper.tracking import ObstacleTracks, stop_hypothesis
+from planners.risk import kappa
 
 DT = 0.1
 
@@ -108,3 +113,69 @@ def test_every_observed_pedestrian_gets_a_stop_hypothesis_unless_it_is_off() -> 
             assert stop.means.shape == long.means.shape == (60, 2)
             assert stop.d_min == long.d_min
     env.close()
+
+
+def _walkers(*at: tuple[float, float]) -> dict[str, np.ndarray]:
+    """An observation of the ego at the origin and walkers measured at ``at``."""
+    return {
+        "ego": np.zeros(3),
+        "goal": np.array([30.0, 0.0, 0.0]),
+        "obstacles": np.array(at, dtype=float),
+        "obstacles_mask": np.ones(len(at)),
+    }
+
+
+def _lane_tracks(config: RaltperConfig, n: int, ego_speed: float | None) -> ObstacleTracks:
+    env = gym.make("RaltperLaneCrowd-v0")
+    env.reset(seed=0)
+    scenario = env.unwrapped.scenario  # type: ignore[attr-defined]
+    env.close()
+    return ObstacleTracks(
+        config,
+        scenario,
+        DT,
+        n,
+        "disk",
+        0.1,
+        lambda k: 0.05 / (30 * k),
+        ego_speed=ego_speed,
+        ego_reach=1.8,
+    )
+
+
+def test_the_reachable_split_gives_the_budget_to_the_pairs_the_ego_can_reach() -> None:
+    beta, n = 0.05, 30
+    cfg = RaltperConfig(risk_budget=beta)
+    obs = _walkers((4.0, -1.1), (40.0, 1.1))  # one beside the ego's path, one far ahead
+    cycle = _lane_tracks(cfg, 2, ego_speed=2.0).update(obs, n, 60)
+    near, far_slot = cycle.slots
+    assert near is not None and far_slot is not None
+    # the near walker is out of reach for the first steps only (4 m away, the ego's corner
+    # 1.8 m from its centre, 2 m/s): from step 10 (1 s) on its regions are its covariances at
+    # the reachable κ; the far walker (40 m: not within 3 s) gets the small share on every
+    # step, its regions larger than its covariances
+    reach = near.covs[:, 0, 0] == cycle.covs[0, :, 0, 0]
+    assert reach[10:].all() and not reach[0]
+    assert np.all(far_slot.covs[:, 0, 0] > 1.5 * cycle.covs[1, :, 0, 0])
+    # what the split gave: the pairs' allocations sum to β, the reachable α above β / 60
+    kap_far = float(np.sqrt(far_slot.covs[0, 0, 0] / cycle.covs[1, 0, 0, 0])) * cycle.kappa
+    alpha_far = float(norm.sf(kap_far))
+    n_near = int(np.count_nonzero(reach))
+    assert cycle.kappa == pytest.approx(kappa(cycle.step_alpha, "halfspace"))
+    assert n_near * cycle.step_alpha + (2 * n - n_near) * alpha_far == pytest.approx(beta)
+    assert cycle.step_alpha > 0.99 * beta / n_near
+    # the same cycle with the uniform split (or no top speed): β / 60 for every pair
+    for cfg_u, speed in (
+        (RaltperConfig(risk_budget=beta, budget_split="uniform"), 2.0),
+        (cfg, None),
+    ):
+        uni = _lane_tracks(cfg_u, 2, ego_speed=speed).update(obs, n, 60)
+        assert uni.step_alpha == pytest.approx(beta / 60)
+        np.testing.assert_allclose(uni.slots[1].covs, uni.covs[1])  # type: ignore[union-attr]
+
+
+def test_the_half_space_bound_is_the_default_with_a_risk_budget_only() -> None:
+    assert RaltperConfig().bound == "ellipse"  # the paper's per-step α
+    assert RaltperConfig(risk_budget=0.05).bound == "halfspace"
+    assert RaltperConfig(risk_budget=0.05, risk_bound="ellipse").bound == "ellipse"
+    assert RaltperConfig(risk_bound="halfspace").bound == "halfspace"
