@@ -24,6 +24,7 @@ from planners.raltper import MAX_HORIZON
         ({"alpha": float("nan")}, ValueError, "RaltperConfig.alpha must be finite"),
         ({"tracker": "nope"}, ValueError, "RaltperConfig.tracker must be one of 'kf'"),
         ({"risk_bound": "box"}, ValueError, "RaltperConfig.risk_bound must be one of"),
+        ({"budget_split": "even"}, ValueError, "RaltperConfig.budget_split must be one of"),
         ({"footprint": 3}, ValueError, "RaltperConfig.footprint must be one of"),
         ({"risk_aware": 1}, TypeError, "RaltperConfig.risk_aware must be True or False"),
         ({"margin": -0.1}, ValueError, "RaltperConfig.margin must be >= 0"),
