@@ -22,6 +22,7 @@ import numpy as np
 from planners.nmpc import EllipseSlot, PolygonSlot
 from planners.prediction import MultiObstacleTracker, ObstaclePrediction, make_tracker
 from planners.raltper.config import RaltperConfig
+from planners.risk import kappa, split_budget
 from raltper_gym.envs.observation import (
     EGO,
     OBSTACLES,
@@ -159,18 +160,19 @@ class ObstacleTracks:
         self.tracks.update(meas, mask)
         n_observed = int(np.count_nonzero(mask))
         cfg = self.config
+        margin = cfg.margin if cfg.risk_aware else cfg.nominal_margin
         preds: list[tuple[int, ObstaclePrediction, float]] = []
         for tid, pred in self.tracks.predict(max(horizon, long), self.dt):
             if tid >= k or not mask[tid]:
                 continue
             r = self.prior(tid)[0]
-            margin = cfg.margin if cfg.risk_aware else cfg.nominal_margin
             preds.append((tid, pred if boxes else self.with_intent(pred), r + margin))
         alpha = self._step_alpha(n_observed) if cfg.risk_aware else math.nan
         # (κ_row / κ)² of each obstacle's rows: 1, or larger where the budget split gives an
         # unreachable pair less than the reachable ones (docs/math.md 5)
         scales = [np.ones(pred.horizon) for _, pred, _ in preds]
-        if cfg.risk_aware and cfg.risk_budget is not None and cfg.budget_split == "reachable":
+        split = cfg.risk_aware and cfg.risk_budget is not None and cfg.budget_split == "reachable"
+        if split and self.ego_speed is not None and preds:
             alpha, scales = self._split(obs, preds, size if boxes else None, horizon)
         kap = self._kappa(alpha)
         slots: list[EllipseSlot | PolygonSlot | None] = [None] * k
@@ -230,18 +232,13 @@ class ObstacleTracks:
         pairs' κ (its largest standard deviation times κ; a car's rectangle reaches its
         circumradius further, its corners √2 κσ). The ``N · n`` pairs of the horizon are split
         by :func:`~planners.risk.split_budget`; rows beyond the horizon (the contingency's)
-        get the same α as a horizon row of their kind.
+        get the same α as a horizon row of their kind. Needs ``ego_speed`` and predictions.
         """
-        from planners.risk import kappa, split_budget
-
         cfg = self.config
         beta = float(cfg.risk_budget)  # type: ignore[arg-type]
-        pairs = horizon * max(1, len(preds))
-        uniform = beta / pairs
-        if self.ego_speed is None or not preds:
-            return uniform, [np.ones(pred.horizon) for _, pred, _ in preds]
-        far = _FAR_SHARE * uniform
-        kap_far = kappa(far, cfg.bound)
+        pairs = horizon * len(preds)
+        kap_far = kappa(_FAR_SHARE * (beta / pairs), cfg.bound)  # split_budget's α_far
+        speed = float(self.ego_speed)  # type: ignore[arg-type]
         ego = np.asarray(obs[EGO], dtype=float).reshape(-1)[:2]
         reachable = []
         for tid, pred, d_min in preds:
@@ -251,7 +248,7 @@ class ObstacleTracks:
             if size is not None:  # a car: its rectangle's circumradius, corners √2 κσ
                 extent += 0.5 * float(np.hypot(*size[tid])) + (math.sqrt(2) - 1) * kap_far * sigma
             gap = np.hypot(*(pred.means - ego).T)
-            reachable.append(gap <= self.ego_speed * rows * self.dt + extent)
+            reachable.append(gap <= speed * rows * self.dt + extent)
         n_near = int(sum(np.count_nonzero(r[:horizon]) for r in reachable))
         near, far = split_budget(beta, pairs, n_near, _FAR_SHARE)
         ratio = (kap_far / kappa(near, cfg.bound)) ** 2 if far < near else 1.0
@@ -283,8 +280,6 @@ class ObstacleTracks:
         return ObstaclePrediction(start + steps * (v * self.dt) * inward, pred.covs)
 
     def _kappa(self, alpha: float) -> float:
-        from planners.risk import kappa
-
         if not self.config.risk_aware:
             return 0.0
         return kappa(alpha, self.config.bound)

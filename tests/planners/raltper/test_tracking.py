@@ -14,6 +14,9 @@ reach by then gets a thousandth of the uniform share, the reachable pairs share 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -28,12 +31,20 @@ from planners.risk import kappa
 DT = 0.1
 
 
-def _tracks(config: RaltperConfig) -> ObstacleTracks:
-    env = gym.make("RaltperCrossing-v0")
-    env.reset(seed=0)
+def _tracks(
+    config: RaltperConfig,
+    env_id: str = "RaltperCrossing-v0",
+    slots: int = 1,
+    seed: int = 0,
+    step_alpha: Callable[[int], float] = lambda n: 0.01,
+    **kwargs: Any,
+) -> ObstacleTracks:
+    """The planner's tracks for the scenario of ``env_id`` reset with ``seed``."""
+    env = gym.make(env_id)
+    env.reset(seed=seed)
     scenario = env.unwrapped.scenario  # type: ignore[attr-defined]
     env.close()
-    return ObstacleTracks(config, scenario, DT, 1, "disk", 0.1, lambda n: 0.01)
+    return ObstacleTracks(config, scenario, DT, slots, "disk", 0.1, step_alpha, **kwargs)
 
 
 def _standing(at: tuple[float, float], n: int = 30, speed: float = 0.0) -> ObstaclePrediction:
@@ -99,20 +110,17 @@ def test_the_stop_hypothesis_holds_the_walker_where_it_is_and_keeps_its_drift() 
 def test_every_observed_pedestrian_gets_a_stop_hypothesis_unless_it_is_off() -> None:
     env = gym.make("RaltperLaneCrowd-v0")
     obs, _ = env.reset(seed=3)
-    scenario = env.unwrapped.scenario  # type: ignore[attr-defined]
+    env.close()
     n_obs = int(np.count_nonzero(obs["obstacles_mask"]))
     assert n_obs >= 2
     for on in (True, False):
         cfg = RaltperConfig(stop_hypothesis=on)
-        tracks = ObstacleTracks(
-            cfg, scenario, DT, len(obs["obstacles_mask"]), "disk", 0.1, lambda n: 0.01
-        )
+        tracks = _tracks(cfg, "RaltperLaneCrowd-v0", len(obs["obstacles_mask"]), seed=3)
         cycle = tracks.update(obs, 30, 60)
         assert len(cycle.stopped) == (n_obs if on else 0)
         for stop, (long, _) in zip(cycle.stopped, cycle.long, strict=False):
             assert stop.means.shape == long.means.shape == (60, 2)
             assert stop.d_min == long.d_min
-    env.close()
 
 
 def _walkers(*at: tuple[float, float]) -> dict[str, np.ndarray]:
@@ -126,18 +134,13 @@ def _walkers(*at: tuple[float, float]) -> dict[str, np.ndarray]:
 
 
 def _lane_tracks(config: RaltperConfig, n: int, ego_speed: float | None) -> ObstacleTracks:
-    env = gym.make("RaltperLaneCrowd-v0")
-    env.reset(seed=0)
-    scenario = env.unwrapped.scenario  # type: ignore[attr-defined]
-    env.close()
-    return ObstacleTracks(
+    """Tracks of ``n`` crowd slots with the planner's uniform α β / (30 n) and a 3 × 2 m ego
+    (corner 1.8 m from its centre)."""
+    return _tracks(
         config,
-        scenario,
-        DT,
+        "RaltperLaneCrowd-v0",
         n,
-        "disk",
-        0.1,
-        lambda k: 0.05 / (30 * k),
+        step_alpha=lambda k: 0.05 / (30 * k),
         ego_speed=ego_speed,
         ego_reach=1.8,
     )
