@@ -423,7 +423,8 @@ class RaltperPlanner:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
         """``(u, plan states, plan controls, decision)``; decision is "plan" (the solved plan),
         "contingency" (the verified contingency: the plan was declined or failed), "soft"
-        (the least-violating soft plan) or "brake" (see the module docstring)."""
+        (the least-violating soft plan), "brake" or "continuation" (an unverified one: the
+        kept contingency, backing off or an evasive one; see the module docstring)."""
         cfg, model, dt = self.config, self.model, self.dt
         feasible = res.feasible
         if feasible and not self.safety.check(res.states[1:], obstacles).ok:
@@ -446,6 +447,7 @@ class RaltperPlanner:
                 ("brake", nothing),
                 ("hold", np.vstack([res.controls[1:], hold])),
                 *self._retreat(),
+                *self._escapes(),
             ]
             after, first = self._verified(x1, heads, obstacles, start_is_step=True)
             if after is not None:
@@ -460,7 +462,10 @@ class RaltperPlanner:
         if cfg.contingency:
             heads = [] if stored is None else [(stored.kind, stored.controls)]
             now, _ = self._verified(
-                x0, [*heads, ("brake", nothing), *self._retreat()], obstacles, start_is_step=False
+                x0,
+                [*heads, ("brake", nothing), *self._retreat(), *self._escapes()],
+                obstacles,
+                start_is_step=False,
             )
         if now is not None:
             self.stats["waits" if feasible else "contingencies"] += 1
@@ -471,23 +476,26 @@ class RaltperPlanner:
             self.stats["unverified"] += 1
             self._stored = first
             return model.clip_control(res.controls[0]), res.states, res.controls, "plan"
-        # nothing verified and no feasible plan: of braking, the kept contingency and the soft
-        # NLP's plan, run the one that stays in the drivable area and clear of the static
-        # obstacles longest, then clear of every risk region longest over the horizon, then
-        # the one with the largest worst margin; ties go to braking
+        # nothing verified and no feasible plan: of braking, the kept contingency, the soft
+        # NLP's plan and the evasive continuations, run the one whose first certain or likely
+        # failure (leaving the drivable area, a static obstacle, an obstacle's predicted
+        # mean) comes last, then the one clear of every risk region longest over the
+        # horizon, then the one with the largest worst margin; ties go to braking
         self.stats["fallbacks"] += 1
         options = [("brake", *continuation(model, x0, nothing, self.N, dt))]
         if stored is not None and len(stored.controls):
             options.append((stored.kind, *continuation(model, x0, stored.controls, self.N, dt)))
         if res.success and np.all(np.isfinite(res.controls)):
             options.append(("soft", res.states[1:], res.controls))
+        for kind, head in [*self._retreat(), *self._escapes()]:
+            options.append((kind, *continuation(model, x0, head, self.N, dt)))
         best, best_score = options[0], self._score(options[0][1], obstacles)
         for option in options[1:]:
             score = self._score(option[1], obstacles)
             if score > best_score:
                 best, best_score = option, score
         kind, states, controls = best
-        decision = "soft" if kind == "soft" else "brake"
+        decision = kind if kind in ("soft", "brake") else "continuation"
         if kind != "soft":
             self._stored = Contingency(kind, states, controls[1:], False)
         return model.clip_control(controls[0]), np.vstack([x0, states]), controls, decision
@@ -505,14 +513,38 @@ class RaltperPlanner:
         back[:, 0] = 0.5 * model.v_min
         return [("retreat", back)]
 
+    def _escapes(self) -> list[tuple[str, np.ndarray]]:
+        """The evasive continuations of a vehicle that commands its speed (the differential
+        drive): each speed of ``(v_min/2, v_max/2, v_max)`` with each yaw rate of
+        ``(−ω_max, 0, ω_max)`` held for half the contingency horizon, then braking (backing
+        off straight is :meth:`_retreat`) — the ways out of a walker's path when braking in
+        place is hit. Empty for other models."""
+        model = self.model
+        if not isinstance(model, DifferentialDrive):
+            return []
+        steps = max(1, self.M // 2)
+        speeds = [v for v in (0.5 * model.v_min, 0.5 * model.v_max, model.v_max) if v != 0.0]
+        heads = []
+        for v in speeds:
+            for omega in (-model.omega_max, 0.0, model.omega_max):
+                if v < 0.0 and omega == 0.0:
+                    continue  # the retreat
+                heads.append(("escape", np.tile([v, omega], (steps, 1))))
+        return heads
+
     def _score(self, states: np.ndarray, obstacles: CycleObstacles) -> tuple[float, ...]:
-        """``(first step off the drivable area or into a static obstacle, first step into a
-        risk region, worst margin)`` of ``states`` (steps 1…; larger is safer): a certain
-        failure ranks below any probabilistic one."""
+        """``(first likely failure, first certain failure, first step into a risk region,
+        worst margin)`` of ``states`` (steps 1…; larger is safer). A certain failure leaves
+        the drivable area or comes closer than ``static_margin`` to a static obstacle; a
+        likely one is a certain one or closer than ``d_min`` to an obstacle's predicted mean
+        (:meth:`SafetyCheck.first_contact`): braking where a walker is predicted to walk into
+        the ego ranks below stepping out of its way."""
         check = self.safety.check(states, obstacles)
         hard = math.inf if check.first_hard_violation is None else float(check.first_hard_violation)
         first = math.inf if check.first_violation is None else float(check.first_violation)
-        return hard, first, check.worst_margin
+        contact = self.safety.first_contact(states, obstacles)
+        likely = min(hard, math.inf if contact is None else float(contact))
+        return likely, hard, first, check.worst_margin
 
     def _info(
         self,

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -139,6 +139,22 @@ class SafetyCheck:
                 if stop_early:
                     break
         return CheckResult(first is None, first, float(worst), hard)
+
+    def first_contact(self, states: np.ndarray, obstacles: CycleObstacles | None) -> int | None:
+        """The first plan step (1-based, ``states[k]`` as step ``k + 1``) at which the
+        footprint comes closer than ``d_min`` to a dynamic obstacle's predicted mean (the
+        walker's disk, the car's rectangle at its mean centre: the risk regions at κ = 0,
+        contingency-horizon predictions), or None."""
+        if obstacles is None or not obstacles.long:
+            return None
+        means = [replace(slot, kappa=0.0) for slot, _ in obstacles.long]
+        radii = [_car_radius(slot) if isinstance(slot, PolygonSlot) else 0.0 for slot in means]
+        for k, x in enumerate(np.asarray(states, dtype=float)):
+            ego, _, _ = self._body(x[:3])
+            for slot, radius in zip(means, radii, strict=True):
+                if _dynamic_margin(ego, slot, k, x, self.reach, radius) < -_TOL:
+                    return k + 1
+        return None
 
 
 def _circle(shape: Shape) -> tuple[np.ndarray, float]:

@@ -77,7 +77,7 @@ def test_the_kept_contingency_is_risk_feasible_on_every_step_of_a_closed_loop() 
         action, _ = policy.predict(obs)
         diag = policy.last_info[0]
         cont = diag["contingency"]
-        assert cont is not None and cont["kind"] in ("plan", "brake", "hold", "retreat")
+        assert cont is not None and cont["kind"] in ("plan", "brake", "hold", "retreat", "escape")
         if cont["verified"]:
             checked += _assert_risk_feasible(cont, scenario, scenario.footprint)
         elif steps >= 5 and np.hypot(*(obs["ego"][:2] - obs["goal"][:2])) > 5.0:
