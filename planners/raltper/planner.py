@@ -11,8 +11,9 @@ One control cycle of :meth:`RaltperPlanner.act`:
    from its next state keeps the risk constraints against the current predictions over the
    contingency horizon; otherwise, if braking from *now* is verified, the planner brakes
    (it declines to enter a manoeuvre the predictions cannot support: it waits). A solve
-   without a feasible plan runs the verified braking contingency, else the previous plan
-   shifted (if it still passes), else the least-violating soft plan, else a plain brake;
+   without a feasible plan runs a verified contingency (the kept one, braking, backing off,
+   an evasive one), else, of braking, the kept contingency, the soft plan and the evasive
+   continuations, the one whose first likely failure comes last;
 6. watch progress (a stall re-seeds the search).
 
 :class:`~planners.raltper.policy.RaltperPolicy` wraps one planner per environment index

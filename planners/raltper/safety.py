@@ -237,8 +237,9 @@ class Contingency:
 
     ``controls`` are applied from the *next* control cycle on (the previous plan's remaining
     controls, then braking; or braking; or the plan's controls, then holding its last one; or
-    backing off straight, then braking); ``kind`` says which (``"plan"``, ``"brake"``,
-    ``"hold"`` or ``"retreat"``);
+    backing off straight, then braking; or an evasive speed and yaw rate held, then
+    braking); ``kind`` says which (``"plan"``, ``"brake"``, ``"hold"``, ``"retreat"`` or
+    ``"escape"``);
     ``states`` are where they lead from the state they were checked from; ``verified`` whether
     they passed :meth:`SafetyCheck.check` against that cycle's predictions.
     """

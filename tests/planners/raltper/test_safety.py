@@ -242,3 +242,70 @@ def test_following_a_walker_keeps_a_gap_its_stopping_cannot_close() -> None:
     )
     assert free is not None and free.kind == "brake"
     env.close()
+
+
+def test_first_contact_is_the_first_step_at_the_predicted_walker() -> None:
+    """The likely failure: the footprint within d_min of the walker's predicted mean,
+    whatever its covariance (the risk region at κ = 0)."""
+    env, planner = _lane_planner()
+    m = planner.M
+    steps = np.arange(1, m + 1)[:, None]
+    x0 = np.array([10.0, 0.0, 0.0])  # front at x = 11.5 m
+    # 4 m ahead, walking towards the ego at 1 m/s: its mean is within d_min (0.35 m) of the
+    # front once 14 - 0.1 k < 11.85, from step 22 on
+    means = np.array([14.0, 0.0]) + steps * planner.dt * np.array([-1.0, 0.0])
+    covs = np.repeat((9.0 * np.eye(2))[None], m, axis=0)  # σ = 3 m: the risk region from step 1
+    obstacles = _one_walker(planner, means, covs)
+    standing = np.tile(x0, (30, 1))
+    assert planner.safety.first_contact(standing, obstacles) == 22
+    assert planner.safety.first_contact(standing[:21], obstacles) is None
+    assert planner.safety.check(standing, obstacles).first_violation == 1
+    away = np.array([14.0, 0.0]) + steps * planner.dt * np.array([1.0, 0.0])
+    assert planner.safety.first_contact(standing, _one_walker(planner, away, covs)) is None
+    assert planner.safety.first_contact(standing, None) is None
+    env.close()
+
+
+def test_when_nothing_verifies_the_ego_steps_out_of_the_walkers_path() -> None:
+    """A walker walks towards the ego along its line under a prediction too wide for any
+    continuation to verify: of the options the failed solve leaves, braking in place (the
+    predicted walker reaches it) ranks below backing off or turning away (it does not), and
+    one of those runs."""
+    from planners.nmpc import PlanResult
+
+    env, planner = _lane_planner()
+    m, n = planner.M, planner.N
+    steps = np.arange(1, m + 1)[:, None]
+    x0 = np.array([10.0, 0.0, 0.0])
+    means = np.array([14.0, 0.0]) + steps * planner.dt * np.array([-1.0, 0.0])
+    covs = np.repeat((9.0 * np.eye(2))[None], m, axis=0)
+    obstacles = _one_walker(planner, means, covs)
+    nothing = np.zeros((0, 2))
+    heads = [("brake", nothing), *planner._retreat(), *planner._escapes()]
+    assert planner._verified(x0, heads, obstacles, start_is_step=False)[0] is None
+    kinds = [kind for kind, _ in planner._escapes()]
+    assert kinds == ["escape"] * 8  # three speeds × three yaw rates, less the retreat
+    brake_states, _ = braking(planner.model, x0, n, planner.dt)
+    brake_score = planner._score(brake_states, obstacles)
+    assert brake_score[0] < np.inf  # braking: the predicted walker reaches the ego
+    failed = PlanResult(
+        success=False,
+        status="failed",
+        iterations=0,
+        solve_ms=0.0,
+        states=np.full((n + 1, 3), np.nan),
+        controls=np.full((n, 2), np.nan),
+        cost=np.nan,
+        w=np.zeros(0),
+        lam_g=np.zeros(0),
+        lam_x=np.zeros(0),
+        slack=np.inf,
+    )
+    planner._stored = None
+    u, states, _, decision = planner._decide(x0, failed, obstacles)
+    assert decision == "continuation"
+    assert planner._stored is not None and planner._stored.kind in ("retreat", "escape")
+    assert planner.safety.first_contact(states[1:], obstacles) is None
+    assert planner._score(states[1:], obstacles) > brake_score
+    assert u[0] < 0.0  # it backs away from the walker
+    env.close()
