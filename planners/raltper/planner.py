@@ -517,20 +517,21 @@ class RaltperPlanner:
     def _escapes(self) -> list[tuple[str, np.ndarray]]:
         """The evasive continuations of a vehicle that commands its speed (the differential
         drive): each speed of ``(v_min/2, v_max/2, v_max)`` with each yaw rate of
-        ``(−ω_max, 0, ω_max)`` held for half the contingency horizon, then braking (backing
-        off straight is :meth:`_retreat`) — the ways out of a walker's path when braking in
-        place is hit. Empty for other models."""
+        ``(−ω_max, 0, ω_max)`` held for half the contingency horizon, then for a quarter of
+        it, then braking (backing off straight for half is :meth:`_retreat`) — the ways out
+        of a walker's path when braking in place is hit, the shorter ones where a longer
+        one meets a static obstacle. Empty for other models."""
         model = self.model
         if not isinstance(model, DifferentialDrive):
             return []
-        steps = max(1, self.M // 2)
         speeds = [v for v in (0.5 * model.v_min, 0.5 * model.v_max, model.v_max) if v != 0.0]
         heads = []
-        for v in speeds:
-            for omega in (-model.omega_max, 0.0, model.omega_max):
-                if v < 0.0 and omega == 0.0:
-                    continue  # the retreat
-                heads.append(("escape", np.tile([v, omega], (steps, 1))))
+        for steps in dict.fromkeys((max(1, self.M // 2), max(1, self.M // 4))):
+            for v in speeds:
+                for omega in (-model.omega_max, 0.0, model.omega_max):
+                    if v < 0.0 and omega == 0.0 and steps == max(1, self.M // 2):
+                        continue  # the retreat
+                    heads.append(("escape", np.tile([v, omega], (steps, 1))))
         return heads
 
     def _score(self, states: np.ndarray, obstacles: CycleObstacles) -> tuple[float, ...]:

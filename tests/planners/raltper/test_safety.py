@@ -284,7 +284,7 @@ def test_when_nothing_verifies_the_ego_steps_out_of_the_walkers_path() -> None:
     heads = [("brake", nothing), *planner._retreat(), *planner._escapes()]
     assert planner._verified(x0, heads, obstacles, start_is_step=False)[0] is None
     kinds = [kind for kind, _ in planner._escapes()]
-    assert kinds == ["escape"] * 8  # three speeds × three yaw rates, less the retreat
+    assert kinds == ["escape"] * 17  # 3 speeds × 3 yaw rates × 2 lengths, less the retreat
     brake_states, _ = braking(planner.model, x0, n, planner.dt)
     brake_score = planner._score(brake_states, obstacles)
     assert brake_score[0] < np.inf  # braking: the predicted walker reaches the ego
