@@ -517,10 +517,10 @@ class RaltperPlanner:
     def _escapes(self) -> list[tuple[str, np.ndarray]]:
         """The evasive continuations of a vehicle that commands its speed (the differential
         drive): each speed of ``(v_min/2, v_max/2, v_max)`` with each yaw rate of
-        ``(−ω_max, 0, ω_max)`` held for half the contingency horizon, then for a quarter of
-        it, then braking (backing off straight for half is :meth:`_retreat`) — the ways out
-        of a walker's path when braking in place is hit, the shorter ones where a longer
-        one meets a static obstacle. Empty for other models."""
+        ``(−ω_max, 0, ω_max)`` held for half the contingency horizon, and each held for a
+        quarter of it, then braking (backing off straight for half is :meth:`_retreat`) —
+        the ways out of a walker's path when braking in place is hit, the shorter ones
+        where a longer one meets a static obstacle. Empty for other models."""
         model = self.model
         if not isinstance(model, DifferentialDrive):
             return []
