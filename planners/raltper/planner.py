@@ -176,6 +176,8 @@ class RaltperPlanner:
             ego_reach=self.safety.reach,
         )
         self.watchdog = ProgressWatchdog(cfg.stall_time_s, cfg.stall_progress_m, sc.goal_tolerance)
+        #: backing off and the evasive continuations (fixed by the model and M)
+        self._evasive = [*self._retreat(), *self._escapes()]
         self._prev: PlanResult | None = None
         self._stored: Contingency | None = None
         self._u_prev = np.zeros(self.model.nu)
@@ -447,8 +449,7 @@ class RaltperPlanner:
                 ("plan", res.controls[1:]),
                 ("brake", nothing),
                 ("hold", np.vstack([res.controls[1:], hold])),
-                *self._retreat(),
-                *self._escapes(),
+                *self._evasive,
             ]
             after, first = self._verified(x1, heads, obstacles, start_is_step=True)
             if after is not None:
@@ -463,10 +464,7 @@ class RaltperPlanner:
         if cfg.contingency:
             heads = [] if stored is None else [(stored.kind, stored.controls)]
             now, _ = self._verified(
-                x0,
-                [*heads, ("brake", nothing), *self._retreat(), *self._escapes()],
-                obstacles,
-                start_is_step=False,
+                x0, [*heads, ("brake", nothing), *self._evasive], obstacles, start_is_step=False
             )
         if now is not None:
             self.stats["waits" if feasible else "contingencies"] += 1
@@ -488,7 +486,7 @@ class RaltperPlanner:
             options.append((stored.kind, *continuation(model, x0, stored.controls, self.N, dt)))
         if res.success and np.all(np.isfinite(res.controls)):
             options.append(("soft", res.states[1:], res.controls))
-        for kind, head in [*self._retreat(), *self._escapes()]:
+        for kind, head in self._evasive:
             options.append((kind, *continuation(model, x0, head, self.N, dt)))
         best, best_score = options[0], self._score(options[0][1], obstacles)
         for option in options[1:]:
@@ -524,12 +522,13 @@ class RaltperPlanner:
         model = self.model
         if not isinstance(model, DifferentialDrive):
             return []
+        half = max(1, self.M // 2)
         speeds = [v for v in (0.5 * model.v_min, 0.5 * model.v_max, model.v_max) if v != 0.0]
         heads = []
-        for steps in dict.fromkeys((max(1, self.M // 2), max(1, self.M // 4))):
+        for steps in dict.fromkeys((half, max(1, self.M // 4))):
             for v in speeds:
                 for omega in (-model.omega_max, 0.0, model.omega_max):
-                    if v < 0.0 and omega == 0.0 and steps == max(1, self.M // 2):
+                    if v < 0.0 and omega == 0.0 and steps == half:
                         continue  # the retreat
                     heads.append(("escape", np.tile([v, omega], (steps, 1))))
         return heads

@@ -244,23 +244,31 @@ def test_following_a_walker_keeps_a_gap_its_stopping_cannot_close() -> None:
     env.close()
 
 
+def _oncoming_walker(planner: Any) -> tuple[np.ndarray, Any]:
+    """The ego at ``(10, 0, 0)`` (front at x = 11.5 m) and a walker 4 m ahead on its line
+    walking towards it at 1 m/s under a wide prediction (σ = 3 m: every continuation is in
+    its risk region from step 1)."""
+    m = planner.M
+    steps = np.arange(1, m + 1)[:, None]
+    means = np.array([14.0, 0.0]) + steps * planner.dt * np.array([-1.0, 0.0])
+    covs = np.repeat((9.0 * np.eye(2))[None], m, axis=0)
+    return np.array([10.0, 0.0, 0.0]), _one_walker(planner, means, covs)
+
+
 def test_first_contact_is_the_first_step_at_the_predicted_walker() -> None:
     """The likely failure: the footprint within d_min of the walker's predicted mean,
     whatever its covariance (the risk region at κ = 0)."""
     env, planner = _lane_planner()
     m = planner.M
     steps = np.arange(1, m + 1)[:, None]
-    x0 = np.array([10.0, 0.0, 0.0])  # front at x = 11.5 m
-    # 4 m ahead, walking towards the ego at 1 m/s: its mean is within d_min (0.35 m) of the
-    # front once 14 - 0.1 k < 11.85, from step 22 on
-    means = np.array([14.0, 0.0]) + steps * planner.dt * np.array([-1.0, 0.0])
-    covs = np.repeat((9.0 * np.eye(2))[None], m, axis=0)  # σ = 3 m: the risk region from step 1
-    obstacles = _one_walker(planner, means, covs)
+    x0, obstacles = _oncoming_walker(planner)
+    # its mean is within d_min (0.35 m) of the front once 14 - 0.1 k < 11.85, from step 22 on
     standing = np.tile(x0, (30, 1))
     assert planner.safety.first_contact(standing, obstacles) == 22
     assert planner.safety.first_contact(standing[:21], obstacles) is None
     assert planner.safety.check(standing, obstacles).first_violation == 1
     away = np.array([14.0, 0.0]) + steps * planner.dt * np.array([1.0, 0.0])
+    covs = obstacles.long[0][1].covs
     assert planner.safety.first_contact(standing, _one_walker(planner, away, covs)) is None
     assert planner.safety.first_contact(standing, None) is None
     env.close()
@@ -274,12 +282,8 @@ def test_when_nothing_verifies_the_ego_steps_out_of_the_walkers_path() -> None:
     from planners.nmpc import PlanResult
 
     env, planner = _lane_planner()
-    m, n = planner.M, planner.N
-    steps = np.arange(1, m + 1)[:, None]
-    x0 = np.array([10.0, 0.0, 0.0])
-    means = np.array([14.0, 0.0]) + steps * planner.dt * np.array([-1.0, 0.0])
-    covs = np.repeat((9.0 * np.eye(2))[None], m, axis=0)
-    obstacles = _one_walker(planner, means, covs)
+    n = planner.N
+    x0, obstacles = _oncoming_walker(planner)
     nothing = np.zeros((0, 2))
     heads = [("brake", nothing), *planner._retreat(), *planner._escapes()]
     assert planner._verified(x0, heads, obstacles, start_is_step=False)[0] is None
