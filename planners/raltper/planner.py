@@ -514,21 +514,23 @@ class RaltperPlanner:
 
     def _escapes(self) -> list[tuple[str, np.ndarray]]:
         """The evasive continuations of a vehicle that commands its speed (the differential
-        drive): each speed of ``(v_min/2, v_max/2, v_max)`` with each yaw rate of
+        drive): each speed of ``(v_min/2, v_max/2, v_max, v_min)`` with each yaw rate of
         ``(−ω_max, 0, ω_max)`` held for half the contingency horizon, and each held for a
-        quarter of it, then braking (backing off straight for half is :meth:`_retreat`) —
-        the ways out of a walker's path when braking in place is hit, the shorter ones
-        where a longer one meets a static obstacle. Empty for other models."""
+        quarter of it, then braking (backing off straight at ``v_min/2`` for half is
+        :meth:`_retreat`) — the ways out of a walker's path when braking in place is hit,
+        the shorter ones where a longer one meets a static obstacle, full reverse where a
+        walker walks at the ego faster than half of it. Empty for other models."""
         model = self.model
         if not isinstance(model, DifferentialDrive):
             return []
         half = max(1, self.M // 2)
-        speeds = [v for v in (0.5 * model.v_min, 0.5 * model.v_max, model.v_max) if v != 0.0]
+        # full reverse last: a verified slower escape is preferred (the first verified runs)
+        speeds = (0.5 * model.v_min, 0.5 * model.v_max, model.v_max, model.v_min)
         heads = []
         for steps in dict.fromkeys((half, max(1, self.M // 4))):
-            for v in speeds:
+            for v in dict.fromkeys(v for v in speeds if v != 0.0):
                 for omega in (-model.omega_max, 0.0, model.omega_max):
-                    if v < 0.0 and omega == 0.0 and steps == half:
+                    if v == 0.5 * model.v_min and omega == 0.0 and steps == half:
                         continue  # the retreat
                     heads.append(("escape", np.tile([v, omega], (steps, 1))))
         return heads

@@ -11,7 +11,7 @@ import pytest
 
 import raltper_gym  # noqa: F401
 from planners import RaltperPolicy
-from planners.raltper.safety import ProgressWatchdog, SafetyCheck, braking
+from planners.raltper.safety import ProgressWatchdog, SafetyCheck, braking, continuation
 from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle
 from raltper_gym.geometry import Ellipse, Polygon, distance
 from raltper_gym.scenarios import lane_scenario
@@ -288,7 +288,7 @@ def test_when_nothing_verifies_the_ego_steps_out_of_the_walkers_path() -> None:
     heads = [("brake", nothing), *planner._retreat(), *planner._escapes()]
     assert planner._verified(x0, heads, obstacles, start_is_step=False)[0] is None
     kinds = [kind for kind, _ in planner._escapes()]
-    assert kinds == ["escape"] * 17  # 3 speeds × 3 yaw rates × 2 lengths, less the retreat
+    assert kinds == ["escape"] * 23  # 4 speeds × 3 yaw rates × 2 lengths, less the retreat
     brake_states, _ = braking(planner.model, x0, n, planner.dt)
     brake_score = planner._score(brake_states, obstacles)
     assert brake_score[0] < np.inf  # braking: the predicted walker reaches the ego
@@ -312,4 +312,53 @@ def test_when_nothing_verifies_the_ego_steps_out_of_the_walkers_path() -> None:
     assert planner.safety.first_contact(states[1:], obstacles) is None
     assert planner._score(states[1:], obstacles) > brake_score
     assert u[0] < 0.0  # it backs away from the walker
+    env.close()
+
+
+def test_a_walker_faster_than_half_the_reverse_bound_is_escaped_at_full_reverse() -> None:
+    """A walker walks at the ego at 1.8 m/s along its line: within the horizon braking,
+    backing off at half the reverse bound (1 m/s), full reverse for M/4 steps and the
+    forward or turning escapes all meet its predicted mean (or leave the 3 m lane); backing
+    off at full reverse (2 m/s, faster than the walker) for M/2 steps does not, and it runs."""
+    from planners.nmpc import PlanResult
+
+    env, planner = _lane_planner()
+    n, m = planner.N, planner.M
+    steps = np.arange(1, m + 1)[:, None]
+    means = np.column_stack([14.0 - 0.18 * steps[:, 0], np.zeros(m)])
+    covs = np.repeat((9.0 * np.eye(2))[None], m, axis=0)
+    obstacles = _one_walker(planner, means, covs)
+    x0 = np.array([10.0, 0.0, 0.0])
+    v_min = planner.model.v_min
+    full = [
+        head
+        for _, head in planner._escapes()
+        if len(head) == m // 2 and np.allclose(head, [v_min, 0.0])
+    ]
+    assert len(full) == 1  # the full-reverse straight escape exists once
+    options = [("brake", np.zeros((0, 2))), *planner._retreat(), *planner._escapes()]
+    clear = []
+    for kind, head in options:
+        states, _ = continuation(planner.model, x0, head, n, planner.dt)
+        if planner._score(states, obstacles)[0] == np.inf:
+            clear.append((kind, head[0].tolist(), len(head)))
+    assert clear == [("escape", [v_min, 0.0], m // 2)]
+    failed = PlanResult(
+        success=False,
+        status="failed",
+        iterations=0,
+        solve_ms=0.0,
+        states=np.full((n + 1, 3), np.nan),
+        controls=np.full((n, 2), np.nan),
+        cost=np.nan,
+        w=np.zeros(0),
+        lam_g=np.zeros(0),
+        lam_x=np.zeros(0),
+        slack=np.inf,
+    )
+    planner._stored = None
+    u, states, _, decision = planner._decide(x0, failed, obstacles)
+    assert decision == "continuation"
+    assert u[0] == pytest.approx(v_min) and u[1] == pytest.approx(0.0)
+    assert planner.safety.first_contact(states[1:], obstacles) is None
     env.close()
