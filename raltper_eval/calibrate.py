@@ -12,7 +12,9 @@ combination of α, tracker and risk bound on the same seeds, and counts for ever
   distance to the κ-region below :data:`ACTIVE_M`), where the half-space bound is tight;
 * ``outside``: the true centre outside the κ-ellipse (the event of the paper's region: for a
   calibrated tracker and the ellipse bound its frequency is α);
-* the episodes' collision rate (against β when a risk budget is set).
+* the episodes' collision rate (against β when a risk budget is set: the planner then plans
+  under β split over steps and obstacles and does not use α, so a risk budget takes one α,
+  which only labels the cell; each constraint's own bound is then its share of β).
 
 Frequencies come with 95 % Clopper–Pearson intervals (``raltper_gym.metrics``). The events of
 one plan are correlated, so the intervals are narrower than the evidence warrants; the
@@ -222,7 +224,11 @@ def _summarize(rows: Sequence[Mapping[str, Any]], budget: float | None) -> dict[
 
 
 def _check(
-    alphas: Sequence[float], trackers: Sequence[str], bounds: Sequence[str], episodes: int
+    alphas: Sequence[float],
+    trackers: Sequence[str],
+    bounds: Sequence[str],
+    episodes: int,
+    budget: float | None = None,
 ) -> None:
     from planners.prediction import TrackerKind
     from planners.risk import check_alpha
@@ -231,6 +237,15 @@ def _check(
         raise ValueError("give at least one α, e.g. --alpha 0.01,0.05,0.1,0.2")
     for a in alphas:
         check_alpha(a)
+    if budget is not None:
+        check_alpha(budget)
+        if len(set(alphas)) > 1:
+            # RaltperConfig.risk_budget replaces the per-step α: every α cell would plan the same
+            raise ValueError(
+                f"a risk budget (β = {budget}) plans under β split over steps and obstacles and "
+                f"ignores α, so the {len(set(alphas))} α values would run identical cells: give "
+                "one α with --risk-budget, or leave --risk-budget out to calibrate α"
+            )
     known = TrackerKind.__args__  # type: ignore[attr-defined]
     for t in trackers:
         if t not in known:
@@ -267,7 +282,10 @@ def calibrate(
     ``calibration_episodes.csv``-like rows in ``calibration.json`` and ``reliability.png``.
     """
     t0 = time.perf_counter()
-    _check(alphas, trackers, risk_bounds, episodes)
+    budget = risk_budget
+    if budget is None and policy_config is not None:
+        budget = policy_config.get("risk_budget")
+    _check(alphas, trackers, risk_bounds, episodes, budget)
     n_workers = check_workers(workers)
     backend = backend or ("process" if n_workers > 1 else "serial")
     if backend not in BACKENDS:

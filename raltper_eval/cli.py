@@ -138,7 +138,10 @@ def _parser() -> argparse.ArgumentParser:
         "--risk-bound", default="ellipse,halfspace", help="comma-separated: ellipse,halfspace"
     )
     ca.add_argument(
-        "--risk-budget", type=float, default=None, help="β: also report episodes against it"
+        "--risk-budget",
+        type=float,
+        default=None,
+        help="plan under the risk budget β instead of α (one --alpha); episodes against β",
     )
     ca.add_argument("--env-config", default=None, help="env config as JSON or @file.json")
     ca.add_argument("--policy-config", default=None, help="RaltperConfig fields as JSON/@file")

@@ -72,7 +72,18 @@ def test_bad_input_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) ->
         ["calibrate", "--env", "RaltperLane-v0", "--alpha", "1.5", "--episodes", "1"],
         ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.1", "--tracker", "nope"],
         ["calibrate", "--env", "Nope-v0", "--alpha", "0.1"],
+        # a risk budget replaces α: several α values would run identical cells
+        ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.1,0.2", "--risk-budget", "0.05"],
+        ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.1", "--risk-budget", "1.5"],
     ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "error" in err[0]
+
+
+def test_a_risk_budget_takes_one_alpha() -> None:
+    """With β (the CLI's --risk-budget or ``policy_config["risk_budget"]``) the planner does
+    not use α: several α values are refused before any episode, naming the fix."""
+    for kwargs in ({"risk_budget": 0.05}, {"policy_config": {"risk_budget": 0.05}}):
+        with pytest.raises(ValueError, match="give one α with --risk-budget"):
+            calibrate("RaltperLane-v0", [0.05, 0.1], 1, **kwargs)  # type: ignore[arg-type]
