@@ -255,6 +255,25 @@ def _oncoming_walker(planner: Any) -> tuple[np.ndarray, Any]:
     return np.array([10.0, 0.0, 0.0]), _one_walker(planner, means, covs)
 
 
+def _failed_solve(n: int) -> Any:
+    """A solve of horizon ``n`` without a plan (the NaN plan of a failed IPOPT run)."""
+    from planners.nmpc import PlanResult
+
+    return PlanResult(
+        success=False,
+        status="failed",
+        iterations=0,
+        solve_ms=0.0,
+        states=np.full((n + 1, 3), np.nan),
+        controls=np.full((n, 2), np.nan),
+        cost=np.nan,
+        w=np.zeros(0),
+        lam_g=np.zeros(0),
+        lam_x=np.zeros(0),
+        slack=np.inf,
+    )
+
+
 def test_first_contact_is_the_first_step_at_the_predicted_walker() -> None:
     """The likely failure: the footprint within d_min of the walker's predicted mean,
     whatever its covariance (the risk region at κ = 0)."""
@@ -279,8 +298,6 @@ def test_when_nothing_verifies_the_ego_steps_out_of_the_walkers_path() -> None:
     continuation to verify: of the options the failed solve leaves, braking in place (the
     predicted walker reaches it) ranks below backing off or turning away (it does not), and
     one of those runs."""
-    from planners.nmpc import PlanResult
-
     env, planner = _lane_planner()
     n = planner.N
     x0, obstacles = _oncoming_walker(planner)
@@ -292,19 +309,7 @@ def test_when_nothing_verifies_the_ego_steps_out_of_the_walkers_path() -> None:
     brake_states, _ = braking(planner.model, x0, n, planner.dt)
     brake_score = planner._score(brake_states, obstacles)
     assert brake_score[0] < np.inf  # braking: the predicted walker reaches the ego
-    failed = PlanResult(
-        success=False,
-        status="failed",
-        iterations=0,
-        solve_ms=0.0,
-        states=np.full((n + 1, 3), np.nan),
-        controls=np.full((n, 2), np.nan),
-        cost=np.nan,
-        w=np.zeros(0),
-        lam_g=np.zeros(0),
-        lam_x=np.zeros(0),
-        slack=np.inf,
-    )
+    failed = _failed_solve(n)
     planner._stored = None
     u, states, _, decision = planner._decide(x0, failed, obstacles)
     assert decision == "continuation"
@@ -320,8 +325,6 @@ def test_a_walker_faster_than_half_the_reverse_bound_is_escaped_at_full_reverse(
     backing off at half the reverse bound (1 m/s), full reverse for M/4 steps and the
     forward or turning escapes all meet its predicted mean (or leave the 3 m lane); backing
     off at full reverse (2 m/s, faster than the walker) for M/2 steps does not, and it runs."""
-    from planners.nmpc import PlanResult
-
     env, planner = _lane_planner()
     n, m = planner.N, planner.M
     steps = np.arange(1, m + 1)[:, None]
@@ -343,19 +346,7 @@ def test_a_walker_faster_than_half_the_reverse_bound_is_escaped_at_full_reverse(
         if planner._score(states, obstacles)[0] == np.inf:
             clear.append((kind, head[0].tolist(), len(head)))
     assert clear == [("escape", [v_min, 0.0], m // 2)]
-    failed = PlanResult(
-        success=False,
-        status="failed",
-        iterations=0,
-        solve_ms=0.0,
-        states=np.full((n + 1, 3), np.nan),
-        controls=np.full((n, 2), np.nan),
-        cost=np.nan,
-        w=np.zeros(0),
-        lam_g=np.zeros(0),
-        lam_x=np.zeros(0),
-        slack=np.inf,
-    )
+    failed = _failed_solve(n)
     planner._stored = None
     u, states, _, decision = planner._decide(x0, failed, obstacles)
     assert decision == "continuation"
