@@ -237,15 +237,14 @@ def _check(
         raise ValueError("give at least one α, e.g. --alpha 0.01,0.05,0.1,0.2")
     for a in alphas:
         check_alpha(a)
-    if budget is not None:
-        check_alpha(budget)
-        if len(set(alphas)) > 1:
-            # RaltperConfig.risk_budget replaces the per-step α: every α cell would plan the same
-            raise ValueError(
-                f"a risk budget (β = {budget}) plans under β split over steps and obstacles and "
-                f"ignores α, so the {len(set(alphas))} α values would run identical cells: give "
-                "one α with --risk-budget, or leave --risk-budget out to calibrate α"
-            )
+    distinct = len(set(alphas))
+    if budget is not None and distinct > 1:
+        # RaltperConfig.risk_budget replaces the per-step α: every α cell would plan the same
+        raise ValueError(
+            f"a risk budget (β = {budget}) plans under β split over steps and obstacles and "
+            f"ignores α, so the {distinct} α values would run identical cells: give one α "
+            "with --risk-budget, or leave --risk-budget out to calibrate α"
+        )
     known = TrackerKind.__args__  # type: ignore[attr-defined]
     for t in trackers:
         if t not in known:
@@ -295,8 +294,10 @@ def calibrate(
     probe = make_env(env_id, env_config)
     try:
         for a, t, b in combos:
-            task = CalibrationTask(env_id, seeds[0], a, t, b, env_config, policy_config)
-            build_policy("raltper", probe, _settings(task), seeds[0])
+            task = CalibrationTask(
+                env_id, seeds[0], a, t, b, env_config, policy_config, risk_budget
+            )
+            build_policy("raltper", probe, _settings(task), seeds[0])  # RaltperConfig checks β
     finally:
         probe.close()
     out_dir = None if out is None else Path(out)

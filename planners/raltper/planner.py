@@ -528,9 +528,9 @@ class RaltperPlanner:
         speeds = (0.5 * model.v_min, 0.5 * model.v_max, model.v_max, model.v_min)
         heads = []
         for steps in dict.fromkeys((half, max(1, self.M // 4))):
-            for v in dict.fromkeys(v for v in speeds if v != 0.0):
+            for v in (v for v in speeds if v != 0.0):
                 for omega in (-model.omega_max, 0.0, model.omega_max):
-                    if v == 0.5 * model.v_min and omega == 0.0 and steps == half:
+                    if v == 0.5 * model.v_min < 0.0 and omega == 0.0 and steps == half:
                         continue  # the retreat
                     heads.append(("escape", np.tile([v, omega], (steps, 1))))
         return heads

@@ -244,13 +244,13 @@ def test_following_a_walker_keeps_a_gap_its_stopping_cannot_close() -> None:
     env.close()
 
 
-def _oncoming_walker(planner: Any) -> tuple[np.ndarray, Any]:
+def _oncoming_walker(planner: Any, speed: float = 1.0) -> tuple[np.ndarray, Any]:
     """The ego at ``(10, 0, 0)`` (front at x = 11.5 m) and a walker 4 m ahead on its line
-    walking towards it at 1 m/s under a wide prediction (σ = 3 m: every continuation is in
-    its risk region from step 1)."""
+    walking towards it at ``speed`` m/s under a wide prediction (σ = 3 m: every continuation
+    is in its risk region from step 1)."""
     m = planner.M
     steps = np.arange(1, m + 1)[:, None]
-    means = np.array([14.0, 0.0]) + steps * planner.dt * np.array([-1.0, 0.0])
+    means = np.array([14.0, 0.0]) + steps * planner.dt * np.array([-speed, 0.0])
     covs = np.repeat((9.0 * np.eye(2))[None], m, axis=0)
     return np.array([10.0, 0.0, 0.0]), _one_walker(planner, means, covs)
 
@@ -327,11 +327,7 @@ def test_a_walker_faster_than_half_the_reverse_bound_is_escaped_at_full_reverse(
     off at full reverse (2 m/s, faster than the walker) for M/2 steps does not, and it runs."""
     env, planner = _lane_planner()
     n, m = planner.N, planner.M
-    steps = np.arange(1, m + 1)[:, None]
-    means = np.column_stack([14.0 - 0.18 * steps[:, 0], np.zeros(m)])
-    covs = np.repeat((9.0 * np.eye(2))[None], m, axis=0)
-    obstacles = _one_walker(planner, means, covs)
-    x0 = np.array([10.0, 0.0, 0.0])
+    x0, obstacles = _oncoming_walker(planner, speed=1.8)
     v_min = planner.model.v_min
     full = [
         head
