@@ -61,7 +61,7 @@ RISK_POLICIES = tuple(
 )
 #: the planner's counts reported as columns beside solves / failures / fallbacks / stalls /
 #: replans / cap_hits (``policy.stats()``; 0 for policies that do not count them)
-PLANNER_COUNTS = ("waits", "contingencies", "unverified", "interventions", "dropouts")
+PLANNER_COUNTS = ("waits", "contingencies", "unverified", "reseeds", "interventions", "dropouts")
 #: columns that measure time on the machine: they differ between runs of the same seeds.
 #: ``solve_ms_*``: the solver's own time per solve (``last_info["solve_ms"]``, MPC policies);
 #: ``compute_ms_*``: wall time of each ``predict`` call, any policy; ``wall_s``: the episode.
@@ -114,6 +114,7 @@ CSV_COLUMNS = (
     "waits",
     "contingencies",
     "unverified",
+    "reseeds",
     "interventions",
     "dropouts",
     "iterations_mean",
@@ -132,7 +133,8 @@ BOOL_COLUMNS: tuple[str, ...] = ("success", "collision", "offroad", "terminated"
 INT_COLUMNS: tuple[str, ...] = ("seed", "steps", "lane_departures", "offroad_steps")
 INT_COLUMNS += ("lon_jerk_violations", "jerk_violations", "solves", "solver_failures")
 INT_COLUMNS += ("fallbacks", "stalls", "replans", "cap_hits", "iterations_total")
-INT_COLUMNS += ("waits", "contingencies", "unverified", "interventions", "dropouts")
+INT_COLUMNS += ("waits", "contingencies", "unverified", "reseeds", "interventions")
+INT_COLUMNS += ("dropouts",)
 INT_COLUMNS += ("policy_calls", "busy_steps", "deadline_misses")
 
 

@@ -93,6 +93,11 @@ class RaltperConfig(LayeredConfig):
     #: its next state keeps the risk constraints against the current predictions; a failed
     #: or unverified solve runs the last verified contingency instead of a blind brake
     contingency: bool = True
+    #: with ``contingency``: a solve without a feasible plan is solved once more, cold, from
+    #: the verified contingency from the current state (a trajectory that meets the risk
+    #: constraints; docs/math.md 8), and that plan runs as the cycle's own when it is
+    #: feasible; the re-solves that found one are counted as ``reseeds``
+    reseed: bool = True
     #: steps the contingency is checked over (beyond the horizon the predictions are
     #: extrapolated); None = 2 N, long enough to cover a whole pass beside a walker
     contingency_steps: int | None = None

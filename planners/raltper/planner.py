@@ -11,9 +11,10 @@ One control cycle of :meth:`RaltperPlanner.act`:
    from its next state keeps the risk constraints against the current predictions over the
    contingency horizon; otherwise, if braking from *now* is verified, the planner brakes
    (it declines to enter a manoeuvre the predictions cannot support: it waits). A solve
-   without a feasible plan runs a verified contingency (the kept one, braking, backing off,
-   an evasive one), else, of braking, the kept contingency, the soft plan and the evasive
-   continuations, the one whose first likely failure comes last;
+   without a feasible plan is solved once more, cold, from the verified contingency (the kept
+   one, braking, backing off, an evasive one): its plan is then treated as the cycle's own;
+   failing that the verified contingency runs, else, of braking, the kept contingency, the
+   soft plan and the evasive continuations, the one whose first likely failure comes last;
 6. watch progress (a stall re-seeds the search).
 
 :class:`~planners.raltper.policy.RaltperPolicy` wraps one planner per environment index
@@ -58,6 +59,7 @@ STATS_KEYS = (
     "waits",  # feasible plans declined: braking from their next state was not verified
     "unverified",  # plans run although no braking contingency could be verified
     "check_failures",  # solved plans the exact-geometry check rejected
+    "reseeds",  # failed solves re-solved from the verified contingency into a feasible plan
     "cap_hits",  # solves the CPU safety cap stopped
     "stalls",  # progress-watchdog stalls
     "replans",  # Hybrid A* searches
@@ -283,7 +285,7 @@ class RaltperPlanner:
         if self.infeasible is not None:
             return self._infeasible_step(x0, obstacles)
         res = self._solve(x0, target, obstacles)
-        u, plan, controls, decision = self._decide(x0, res, obstacles)
+        res, u, plan, controls, decision = self._decide(x0, res, obstacles)
         self._u_prev = u.copy()
         stalled = self.watchdog(self._t, float(np.hypot(*(x0[:2] - goal[:2]))))
         if stalled:
@@ -351,7 +353,7 @@ class RaltperPlanner:
             x0, target, reference, self._u_prev, self.scenario.drivable, ell_slots, poly_slots
         )
         #: what this cycle's NLP was given (for diagnostics and the benchmarks)
-        self.last_inputs = {
+        self.last_inputs: dict[str, Any] = {
             "x0": x0,
             "goal": target,
             "reference": reference,
@@ -363,6 +365,16 @@ class RaltperPlanner:
             "lam_g0": lam_g0,
             "lam_x0": lam_x0,
         }
+        return self._run_solver(p, lbg, w0, lam_g0, lam_x0)
+
+    def _run_solver(
+        self,
+        p: np.ndarray,
+        lbg: np.ndarray,
+        w0: np.ndarray,
+        lam_g0: np.ndarray | None,
+        lam_x0: np.ndarray | None,
+    ) -> PlanResult:
         cpu0 = time.process_time()
         res = self.problem.solve(p, lbg, w0, lam_g0, lam_x0)
         cpu_ms = 1e3 * (time.process_time() - cpu0)
@@ -374,6 +386,28 @@ class RaltperPlanner:
         if lam_g0 is not None:
             self._check_speed(cpu_ms)
         return res
+
+    def _solve_from(self, x0: np.ndarray, cont: Contingency, first: PlanResult) -> PlanResult:
+        """This cycle's NLP solved again, cold, from a verified contingency from ``x0`` (its
+        states and controls over the horizon, the duals from the geometry): a trajectory that
+        meets the risk constraints, from which the solver finds a feasible plan where the
+        warm start led it to a slack (docs/math.md 8). Its time, iterations and cap hit
+        include the failed solve's ``first``."""
+        inputs = self.last_inputs
+        states = np.vstack([x0, cont.states])[: self.N + 1]
+        controls = cont.controls[: self.N]
+        shapes: list[Polygon | None] = [*self._static_polygons]
+        shapes += [None] * (len(inputs["polygons"]) - len(shapes))
+        w0 = self.problem.initial_guess(
+            states, controls, inputs["ellipses"], inputs["polygons"], shapes
+        )
+        res = self._run_solver(inputs["p"], inputs["lbg"], w0, None, None)
+        return replace(
+            res,
+            iterations=first.iterations + res.iterations,
+            solve_ms=first.solve_ms + res.solve_ms,
+            cap_hit=first.cap_hit or res.cap_hit,
+        )
 
     def _check_speed(self, cpu_ms: float) -> None:
         key = id(self.problem)
@@ -421,40 +455,53 @@ class RaltperPlanner:
             first = first or cont
         return None, first
 
+    def _passes(self, res: PlanResult, obstacles: CycleObstacles) -> bool:
+        """A feasible plan (no slack) that the exact-geometry check passes."""
+        if not res.feasible:
+            return False
+        if not self.safety.check(res.states[1:], obstacles).ok:
+            self.stats["check_failures"] += 1
+            return False
+        return True
+
+    def _after(
+        self, res: PlanResult, obstacles: CycleObstacles
+    ) -> tuple[Contingency | None, Contingency | None]:
+        """The verified contingency after a feasible plan's ``u₀`` (and the first one)."""
+        # after u0: the plan's own remaining controls, then braking; braking at once; the
+        # plan then holding its last control (an evasive continuation: e.g. driving on after
+        # a pass rather than stopping in front of the walker just overtaken); the evasive ones
+        nothing = np.zeros((0, self.model.nu))
+        hold = np.repeat(res.controls[-1:], self.M, axis=0)
+        heads = [
+            ("plan", res.controls[1:]),
+            ("brake", nothing),
+            ("hold", np.vstack([res.controls[1:], hold])),
+            *self._evasive,
+        ]
+        return self._verified(res.states[1], heads, obstacles, start_is_step=True)
+
     def _decide(
         self, x0: np.ndarray, res: PlanResult, obstacles: CycleObstacles
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
-        """``(u, plan states, plan controls, decision)``; decision is "plan" (the solved plan),
+    ) -> tuple[PlanResult, np.ndarray, np.ndarray, np.ndarray, str]:
+        """``(the solve, u, plan states, plan controls, decision)``; the solve is ``res`` or
+        its re-solve from the verified contingency; decision is "plan" (the solved plan),
         "contingency" (the verified contingency: the plan was declined or failed), "soft"
         (the least-violating soft plan), "brake" or "continuation" (an unverified one: the
         kept contingency, backing off or an evasive one; see the module docstring)."""
         cfg, model, dt = self.config, self.model, self.dt
-        feasible = res.feasible
-        if feasible and not self.safety.check(res.states[1:], obstacles).ok:
-            self.stats["check_failures"] += 1
-            feasible = False
+        feasible = self._passes(res, obstacles)
         stored, self._stored = self._stored, None
         nothing = np.zeros((0, model.nu))
+        first: Contingency | None = None
         if feasible:
             self._prev = res
             if not cfg.contingency:
-                return model.clip_control(res.controls[0]), res.states, res.controls, "plan"
-            # after u0: the plan's own remaining controls, then braking; or braking at once
-            x1 = res.states[1]
-            # (the plan then braking; braking at once; the plan then holding its last control,
-            # an evasive continuation: e.g. driving on after a pass rather than stopping in
-            # front of the walker just overtaken)
-            hold = np.repeat(res.controls[-1:], self.M, axis=0)
-            heads = [
-                ("plan", res.controls[1:]),
-                ("brake", nothing),
-                ("hold", np.vstack([res.controls[1:], hold])),
-                *self._evasive,
-            ]
-            after, first = self._verified(x1, heads, obstacles, start_is_step=True)
+                return res, model.clip_control(res.controls[0]), res.states, res.controls, "plan"
+            after, first = self._after(res, obstacles)
             if after is not None:
                 self._stored = after
-                return model.clip_control(res.controls[0]), res.states, res.controls, "plan"
+                return res, model.clip_control(res.controls[0]), res.states, res.controls, "plan"
         else:
             self.stats["failures"] += 1
             self._seed_from_path = True  # re-seed the next solve from the path
@@ -466,15 +513,27 @@ class RaltperPlanner:
             now, _ = self._verified(
                 x0, [*heads, ("brake", nothing), *self._evasive], obstacles, start_is_step=False
             )
+        if now is not None and not feasible and cfg.reseed:
+            # a trajectory that meets the constraints exists: solve again from it
+            again = self._solve_from(x0, now, res)
+            if self._passes(again, obstacles):
+                res, feasible = again, True
+                self.stats["reseeds"] += 1
+                self._prev, self._seed_from_path = res, False
+                after, first = self._after(res, obstacles)
+                if after is not None:
+                    self._stored = after
+                    u = model.clip_control(res.controls[0])
+                    return res, u, res.states, res.controls, "plan"
         if now is not None:
             self.stats["waits" if feasible else "contingencies"] += 1
             self.stats["fallbacks"] += int(not feasible)
             self._stored = Contingency(now.kind, now.states, now.controls[1:], True)
-            return now.controls[0], np.vstack([x0, now.states]), now.controls, "contingency"
+            return res, now.controls[0], np.vstack([x0, now.states]), now.controls, "contingency"
         if feasible:  # no contingency verifies, from here or after the plan: run the plan
             self.stats["unverified"] += 1
             self._stored = first
-            return model.clip_control(res.controls[0]), res.states, res.controls, "plan"
+            return res, model.clip_control(res.controls[0]), res.states, res.controls, "plan"
         # nothing verified and no feasible plan: of braking, the kept contingency, the soft
         # NLP's plan and the evasive continuations, run the one whose first certain or likely
         # failure (leaving the drivable area, a static obstacle, an obstacle's predicted
@@ -497,7 +556,7 @@ class RaltperPlanner:
         decision = kind if kind in ("soft", "brake") else "continuation"
         if kind != "soft":
             self._stored = Contingency(kind, states, controls[1:], False)
-        return model.clip_control(controls[0]), np.vstack([x0, states]), controls, decision
+        return res, model.clip_control(controls[0]), np.vstack([x0, states]), controls, decision
 
     def _retreat(self) -> list[tuple[str, np.ndarray]]:
         """The backing-off continuation, for a vehicle whose control is a speed and that can

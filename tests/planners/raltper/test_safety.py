@@ -311,7 +311,7 @@ def test_when_nothing_verifies_the_ego_steps_out_of_the_walkers_path() -> None:
     assert brake_score[0] < np.inf  # braking: the predicted walker reaches the ego
     failed = _failed_solve(n)
     planner._stored = None
-    u, states, _, decision = planner._decide(x0, failed, obstacles)
+    _, u, states, _, decision = planner._decide(x0, failed, obstacles)
     assert decision == "continuation"
     assert planner._stored is not None and planner._stored.kind in ("retreat", "escape")
     assert planner.safety.first_contact(states[1:], obstacles) is None
@@ -344,8 +344,48 @@ def test_a_walker_faster_than_half_the_reverse_bound_is_escaped_at_full_reverse(
     assert clear == [("escape", [v_min, 0.0], m // 2)]
     failed = _failed_solve(n)
     planner._stored = None
-    u, states, _, decision = planner._decide(x0, failed, obstacles)
+    _, u, states, _, decision = planner._decide(x0, failed, obstacles)
     assert decision == "continuation"
     assert u[0] == pytest.approx(v_min) and u[1] == pytest.approx(0.0)
     assert planner.safety.first_contact(states[1:], obstacles) is None
+    env.close()
+
+
+@pytest.mark.parametrize("reseed", [True, False])
+def test_a_failed_solve_is_solved_again_from_the_verified_contingency(reseed: bool) -> None:
+    """Paper lane, 1 s in: the solver's answer is replaced by a failed one, while braking
+    from the current state verifies. With ``reseed`` the NLP is solved again, cold, from the
+    braking contingency, and its plan (no slack, the exact check passes) runs as a plan, not
+    a fallback; without it the braking contingency runs (a fallback)."""
+    from planners import RaltperConfig
+    from planners.raltper.reference import local_target
+
+    env = gym.make("RaltperLane-v0")
+    policy = RaltperPolicy.from_env(env, RaltperConfig(reseed=reseed))
+    obs, _ = env.reset(seed=0)
+    for _ in range(10):
+        obs, *_ = env.step(policy.predict(obs)[0])
+    planner = policy.planners[0]
+    assert planner is not None
+    cfg = planner.config
+    x0, goal = planner._state_of(obs)
+    target = local_target(x0, goal, cfg.local_target_distance, cfg.local_target_past_goal)
+    obstacles = planner.obstacles.update(obs, planner.N, planner.M)
+    planner._solve(x0, target, obstacles)  # this cycle's NLP (its inputs are kept)
+    before = dict(planner.stats)
+    res, u, states, _, decision = planner._decide(x0, _failed_solve(planner.N), obstacles)
+    counted = {k: planner.stats[k] - before[k] for k in ("failures", "fallbacks", "reseeds")}
+    if reseed:
+        assert decision == "plan"
+        assert counted == {"failures": 1, "fallbacks": 0, "reseeds": 1}
+        assert res.feasible and res.slack <= 1e-4
+        assert planner.safety.check(res.states[1:], obstacles).ok
+        np.testing.assert_allclose(states, res.states)
+        np.testing.assert_allclose(u, planner.model.clip_control(res.controls[0]))
+        assert planner._prev is res  # the next solve is warm-started from it
+    else:
+        assert decision == "contingency"
+        assert counted == {"failures": 1, "fallbacks": 1, "reseeds": 0}
+        assert planner._stored is not None and planner._stored.verified
+        np.testing.assert_allclose(states[1:2], planner.model.step(x0, u, planner.dt)[None])
     env.close()
