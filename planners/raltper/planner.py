@@ -525,6 +525,10 @@ class RaltperPlanner:
                     self._stored = after
                     u = model.clip_control(res.controls[0])
                     return res, u, res.states, res.controls, "plan"
+            else:  # the step's solve time and iterations include the re-solve
+                res = replace(
+                    res, iterations=again.iterations, solve_ms=again.solve_ms, cap_hit=again.cap_hit
+                )
         if now is not None:
             self.stats["waits" if feasible else "contingencies"] += 1
             self.stats["fallbacks"] += int(not feasible)
