@@ -9,7 +9,8 @@ import sys
 
 import pytest
 
-from raltper_eval.rollout import TIMING_COLUMNS, row_differences, run_episode
+from planners.raltper.planner import STATS_KEYS
+from raltper_eval.rollout import PLANNER_COUNTS, TIMING_COLUMNS, row_differences, run_episode
 
 LANE, OPEN = "RaltperLane-v0", "RaltperOpenArea-v0"
 
@@ -21,10 +22,17 @@ def test_raltper_row_reports_the_solver() -> None:
     assert sum(json.loads(row["solver_statuses"]).values()) == 40
     assert row["kappa"] > 0 and math.isfinite(row["solve_ms_p50"])
     assert row["iterations_total"] >= 40 and row["iterations_mean"] >= 1
-    assert row["cap_hits"] == 0  # the planner's stats() has no such key yet: 0
+    assert row["cap_hits"] == 0
     assert row["trajectory"]["solve_ms"].shape == (40,)
     assert row["trajectory"]["poses"].shape == (41, 3)
     assert row["compute_ms_p99"] >= row["compute_ms_p50"] > 0
+
+
+def test_every_planner_count_column_is_a_key_the_planner_counts() -> None:
+    """The row reads the planner's counts with ``stats.get(key, 0)``: a column whose key the
+    planner does not define (a typo, a renamed key) would be 0 in every row, silently."""
+    columns = {"solves", "fallbacks", "stalls", "replans", "cap_hits", *PLANNER_COUNTS}
+    assert columns <= set(STATS_KEYS), columns - set(STATS_KEYS)
 
 
 def test_run_episode_records_an_unbuildable_policy() -> None:
