@@ -30,8 +30,9 @@ def test_raltper_row_reports_the_solver() -> None:
 
 def test_every_planner_count_column_is_a_key_the_planner_counts() -> None:
     """The row reads the planner's counts with ``stats.get(key, 0)``: a column whose key the
-    planner does not define (a typo, a renamed key) would be 0 in every row, silently."""
-    columns = {"solves", "fallbacks", "stalls", "replans", "cap_hits", *PLANNER_COUNTS}
+    planner does not define (a typo, a renamed key) would be 0 in every row, silently. The
+    keys are those ``run_episode`` reads (``failures`` is the ``solver_failures`` column)."""
+    columns = {"solves", "failures", "fallbacks", "stalls", "replans", "cap_hits", *PLANNER_COUNTS}
     assert columns <= set(STATS_KEYS), columns - set(STATS_KEYS)
 
 
