@@ -10,7 +10,8 @@
    order, so that all see the same machine load. Per backend: wall ms median / p95 / p99,
    thread CPU ms median, the solver's success rate, the IPOPT / backend ratio of medians,
    and max |Δu₀| against IPOPT's plan of the same cycle. sqp-rti also reports its
-   preparation and feedback medians.
+   preparation and feedback medians; "no dual repair" is gauss-newton with
+   ``rti_dual_repair=False``, for the comparison in the same run.
 2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
    area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
    check of every executed plan (the footprint at each planned pose against each risk
@@ -53,6 +54,10 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     (
         "sqp-rti gauss-newton+codegen",
         {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "codegen": True},
+    ),
+    (
+        "sqp-rti gauss-newton, no dual repair",
+        {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "rti_dual_repair": False},
     ),
 )
 TARGETS = {"lane": (2.0, 8.0), "open area": (4.0, 15.0), "highway K=5": (5.0, math.inf)}

@@ -14,7 +14,10 @@ planner does not know which one runs (README "Solver backends"):
   measured state arrives (:meth:`~SqpRtiBackend.feedback`), then check the new iterate: a
   failed QP, or a constraint violated by more than ``constr_viol_tol`` at the iterate (g
   evaluated there), after ``rti_max_iter`` iterations, gives ``success=False``, so the
-  planner's fallback runs. A cold start (no multipliers) is solved to convergence by IPOPT.
+  planner's fallback runs. Before the check, a distance block the step left violated gets
+  the geometric duals of its new pose where they reduce its violation
+  (``rti_dual_repair``; the poses are not touched). A cold start (no multipliers) is solved
+  to convergence by IPOPT.
 
 With ``NMPCConfig.codegen`` each backend compiles its functions to C once
 (:mod:`planners.nmpc.codegen`) and loads them from the cache afterwards.
@@ -73,6 +76,8 @@ class NMPCProblem(Protocol):
     def states_of(self, w: np.ndarray) -> np.ndarray: ...
     def controls_of(self, w: np.ndarray) -> np.ndarray: ...
     def slack_of(self, w: np.ndarray) -> float: ...
+    def distance_blocks(self) -> list[str]: ...
+    def geometric_duals(self, w: np.ndarray, p: np.ndarray, block: str) -> np.ndarray: ...
 
 
 #: the oracle functions an ``nlpsol`` loads from a compiled library
@@ -407,6 +412,14 @@ class SqpRtiBackend(SolverBackend):
         self._p_x0 = problem._p_index["x0"]
         self._cold: IpoptBackend | None = None
         self._prepared: dict[str, Any] | None = None
+        # per distance block: its rows and its dual columns (the repair's unit)
+        self._blocks: list[tuple[str, np.ndarray, np.ndarray]] = []
+        for block in problem.distance_blocks():
+            slot, k = block.rsplit("_", 1)
+            cols = np.concatenate(
+                [problem.w_slice(f"{slot}_lam{k}"), problem.w_slice(f"{slot}_mu{k}")]
+            )
+            self._blocks.append((block, problem.g_slice(block), cols))
 
     def _qp_solver(self) -> Any:
         cfg, prob = self.config, self.problem
@@ -491,9 +504,11 @@ class SqpRtiBackend(SolverBackend):
                 status, ok = "rti_qp_failed", False
                 break
             w, lam_g, lam_x = step
-            f, g = self._eval(w, p)
-            cost = float(f)
-            viol = self._violation(w, np.asarray(g).ravel(), lin["lbg"])
+            f, g_dm = self._eval(w, p)
+            cost, g = float(f), np.asarray(g_dm).ravel()
+            if cfg.rti_dual_repair:
+                w, g = self._repair_duals(w, p, g, lin["lbg"])
+            viol = self._violation(w, g, lin["lbg"])
             ok = viol <= cfg.constr_viol_tol
             status = "rti_solved" if ok else "rti_constraints_violated"
             if ok or iterations >= cfg.rti_max_iter:
@@ -540,6 +555,36 @@ class SqpRtiBackend(SolverBackend):
         if not np.all(np.isfinite(d)):
             return None
         return w + d, np.asarray(sol["lam_a"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+
+    def _repair_duals(
+        self, w: np.ndarray, p: np.ndarray, g: np.ndarray, lbg: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(w, g)`` with the geometric duals in every distance block that the QP step left
+        violated by more than ``constr_viol_tol``, where they reduce its violation.
+
+        The linearised step leaves the duals' nonlinear rows (``‖λ‖² ≤ 1``, ``Gᵀμ + Rᵀλ = 0``
+        and the distance bound) slightly off even when the new pose is far enough from the
+        obstacle. The dual of the closest points at the new pose satisfies the first two
+        exactly and, for an ellipse, makes the distance bound the true distance, so the
+        iterate meets the constraints without another QP. A block's rows depend only on its
+        pose, duals and slack, so blocks are repaired one by one; poses, controls and slacks
+        are not touched, and the iterate is accepted under the unchanged test.
+        """
+        prob, tol = self.problem, self.config.constr_viol_tol
+        viol = np.maximum(lbg - g, g - prob._ubg)
+        bad = [b for b in self._blocks if float(np.max(viol[b[1]])) > tol]
+        if not bad:
+            return w, g
+        new = w
+        for name, _, _ in bad:
+            new = prob.geometric_duals(new, p, name)
+        _, g_dm = self._eval(new, p)
+        g_new = np.asarray(g_dm).ravel()
+        viol_new = np.maximum(lbg - g_new, g_new - prob._ubg)
+        for _, rows, cols in bad:
+            if not float(np.max(viol_new[rows])) < float(np.max(viol[rows])):
+                new[cols], g_new[rows] = w[cols], g[rows]
+        return new, g_new
 
     def _violation(self, w: np.ndarray, g: np.ndarray, lbg: np.ndarray) -> float:
         prob = self.problem

@@ -107,6 +107,10 @@ class NMPCConfig(LayeredConfig):
     #: iteration; the others run only while the iterate violates a constraint by more than
     #: ``constr_viol_tol`` (a deterministic budget, like ``max_iter``)
     rti_max_iter: int = 5
+    #: sqp-rti: where a QP step leaves a distance block's rows violated, put the geometric
+    #: duals of the new pose in (they meet the dual rows exactly) before the iterate is
+    #: checked, so that a pose far enough from the obstacle needs no second QP
+    rti_dual_repair: bool = True
     fatrop_mu_init: float = 0.1  #: fatrop's initial barrier parameter (it has no dual warm start)
 
     def __post_init__(self) -> None:
@@ -141,6 +145,8 @@ class NMPCConfig(LayeredConfig):
             )
         if not isinstance(self.codegen, bool):
             raise TypeError(f"codegen must be True or False, got {self.codegen!r}")
+        if not isinstance(self.rti_dual_repair, bool):
+            raise TypeError(f"rti_dual_repair must be True or False, got {self.rti_dual_repair!r}")
         if self.codegen_dir is not None and not isinstance(self.codegen_dir, str):
             raise TypeError(f"codegen_dir must be a path string or None, got {self.codegen_dir!r}")
         if isinstance(self.rti_max_iter, bool) or int(self.rti_max_iter) < 1:

@@ -555,12 +555,17 @@ class NMPCProblem:
     ) -> tuple[np.ndarray, np.ndarray]:
         if slot is None:
             return np.zeros(2), np.zeros(self._mg)
-        S = slot.kappa**2 * slot.covs[row]
+        return self._ellipse_dual(slot.means[row], slot.covs[row], slot.kappa, pose)
+
+    def _ellipse_dual(
+        self, mean: np.ndarray, cov: np.ndarray, kappa: float, pose: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        S = kappa**2 * np.asarray(cov, dtype=float)
         try:
-            obst = Ellipse(slot.means[row], S + 1e-12 * np.eye(2))
+            obst = Ellipse(mean, S + 1e-12 * np.eye(2))
             return ellipse_dual_guess(self._guess_body, pose, obst)
         except ValueError:
-            return ellipse_dual_guess(self._guess_body, pose, mean=slot.means[row])
+            return ellipse_dual_guess(self._guess_body, pose, mean=mean)
 
     def _polygon_guess(
         self, poly: PolygonSlot, shape: Polygon | None, pose: np.ndarray, row: int
@@ -568,12 +573,52 @@ class NMPCProblem:
         world = shape
         if world is None:
             world = Polygon.from_halfspaces(poly.A, poly.b + poly.A @ poly.centers[row])
+        return self._polygon_dual(np.asarray(poly.A, dtype=float), world, pose)
+
+    def _polygon_dual(
+        self, A: np.ndarray, world: Polygon, pose: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         lam, mu = polygon_dual_guess(self._guess_body, pose, world)
-        # the world polygon may order its faces differently: match by normal
-        order = np.argmax(world.A @ np.asarray(poly.A, dtype=float).T, axis=1)
+        # the world polygon may order its faces differently: match by normal (a padding
+        # face repeats the last face's normal: argmax takes the face itself)
+        order = np.argmax(world.A @ A.T, axis=1)
         lam_full = np.zeros(self._mo)
         np.add.at(lam_full, order, lam)
         return lam_full, mu
+
+    def distance_blocks(self) -> list[str]:
+        """Names of the distance-constraint blocks (``e{j}_{k}``, ``p{j}_{k}``, k = 1 … N):
+        each block's rows depend only on ``x_k``, its own duals and its own slack."""
+        return [
+            f"{kind}{j}_{k}"
+            for k in range(1, self.N + 1)
+            for kind, n in (("e", self._ne), ("p", self._npoly))
+            for j in range(n)
+        ]
+
+    def geometric_duals(self, w: np.ndarray, p: np.ndarray, block: str) -> np.ndarray:
+        """``w`` with the duals ``(λ, μ)`` of distance block ``block`` (``e{j}_{k}`` or
+        ``p{j}_{k}``) replaced by the geometric ones at the pose ``x_k`` of ``w`` and the
+        obstacle of ``p`` (:meth:`initial_guess`'s; for an ellipse the optimal dual, for a
+        Gaussian-centre polygon the deterministic polygon's). Returns a copy."""
+        kind, rest = block[0], block[1:]
+        j, k = (int(v) for v in rest.split("_"))
+        ix, wi, N = self._p_index, self._w_index, self.N
+        pose = w[wi[f"x{k}"]][:3]
+        if kind == "e":
+            mean = p[ix[f"e{j}_mean"]].reshape(N, 2)[k - 1]
+            c = p[ix[f"e{j}_cov"]].reshape(N, 3)[k - 1]
+            cov = np.array([[c[0], c[1]], [c[1], c[2]]])
+            lam, mu = self._ellipse_dual(mean, cov, float(p[ix[f"e{j}_kappa"]][0]), pose)
+        else:
+            A = p[ix[f"p{j}_A"]].reshape(self._mo, 2, order="F")
+            center = p[ix[f"p{j}_center"]].reshape(N, 2)[k - 1]
+            world = Polygon.from_halfspaces(A, p[ix[f"p{j}_b"]] + A @ center)
+            lam, mu = self._polygon_dual(A, world, pose)
+        out = w.copy()
+        out[wi[f"{kind}{j}_lam{k}"]] = lam
+        out[wi[f"{kind}{j}_mu{k}"]] = mu
+        return out
 
     def shift(self, vec: np.ndarray, kind: str) -> np.ndarray:
         """Shift a primal (``kind="w"``) or constraint-multiplier (``"g"``) vector one step.

@@ -152,6 +152,44 @@ def test_sqp_rti_rejects_an_iterate_that_violates_the_constraints() -> None:
     assert res4.success and 1 < res4.iterations <= 4
 
 
+def test_sqp_rti_repairs_the_duals_a_step_leaves_off() -> None:
+    """A QP step whose poses are fine but whose distance duals are off (here: the real step
+    with every λ scaled by 1.3, so ``‖λ‖² ≤ 1`` fails by far more than ``constr_viol_tol``):
+    with ``rti_dual_repair`` the geometric duals at the step's poses make it an accepted
+    one-QP iterate with the step's poses and controls; without, the iterate is rejected."""
+    outcomes = {}
+    for repair in (False, True):
+        prob = _problem("sqp-rti", rti_max_iter=1, rti_dual_repair=repair)
+        backend = prob.backend
+        assert isinstance(backend, SqpRtiBackend)
+        x = np.zeros(3)
+        prev = prob.solve(*_cycle(prob, x))
+        cycle = _cycle(prob, prob.model.step(x, prev.controls[0], 0.1), prev)
+        exact = prob.solve(*cycle)
+        assert exact.success and exact.iterations == 1
+        lam = np.concatenate([prob.w_slice(f"e0_lam{k}") for k in range(1, N + 1)])
+        real = backend._qp_step
+
+        def bent(lin: dict[str, Any], real: Any = real, lam: np.ndarray = lam) -> Any:
+            w, lam_g, lam_x = real(lin)
+            w = w.copy()
+            w[lam] *= 1.3
+            return w, lam_g, lam_x
+
+        backend._qp_step = bent  # type: ignore[method-assign]
+        res = prob.solve(*cycle)
+        outcomes[repair] = res
+        if repair:
+            assert res.success and res.status == "rti_solved" and res.iterations == 1
+            np.testing.assert_allclose(res.states, exact.states, atol=1e-12)
+            np.testing.assert_allclose(res.controls, exact.controls, atol=1e-12)
+            lam_norm = np.linalg.norm(res.w[lam].reshape(N, 2), axis=1)
+            np.testing.assert_allclose(lam_norm, 1.0, atol=1e-9)  # the geometric duals
+        else:
+            assert not res.success and res.status == "rti_constraints_violated"
+    assert outcomes[True].slack == outcomes[False].slack  # slacks are not touched
+
+
 def test_backend_classes_are_chosen_by_name() -> None:
     kinds = {"ipopt": IpoptBackend, "fatrop": FatropBackend, "sqp-rti": SqpRtiBackend}
     for name, cls in kinds.items():

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import math
+from typing import Any
 
 import casadi as ca
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import raltper_gym  # noqa: F401
 from planners import RaltperPolicy
@@ -192,3 +196,51 @@ def test_progress_watchdog_reports_a_stall() -> None:
     assert stalled and stats["stalls"] >= 1
     assert stats["replans"] >= 2  # re-seeded after the stall
     assert math.hypot(*(obs["ego"][:2] - np.array([7.0, 0.0]))) > 1.5 + 0.3
+
+
+@functools.lru_cache(maxsize=1)
+def _dual_problem() -> tuple[NMPCProblem, Any]:
+    prob = NMPCProblem(
+        DifferentialDrive(),
+        Polygon.rectangle(3.0, 2.0),
+        NMPCConfig(horizon=3, n_ellipse_slots=1, n_polygon_slots=1),
+    )
+    nlp = prob._nlp
+    return prob, ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x=st.floats(-8.0, 8.0),
+    y=st.floats(-8.0, 8.0),
+    theta=st.floats(-math.pi, math.pi),
+    sx=st.floats(0.05, 0.6),
+    sy=st.floats(0.05, 0.6),
+    kappa=st.floats(0.5, 3.0),
+)
+def test_geometric_duals_meet_the_dual_rows_and_give_the_distance(
+    x: float, y: float, theta: float, sx: float, sy: float, kappa: float
+) -> None:
+    """The duals :meth:`NMPCProblem.geometric_duals` puts in a distance block meet its dual
+    rows exactly (``‖λ‖ = 1``, ``Gᵀμ + Rᵀλ = 0``), and the distance row is then the true
+    distance to the risk ellipse (an ellipse slot) or the polygon (a static polygon slot),
+    less d_min: the dual is optimal at the pose."""
+    prob, gfun = _dual_problem()
+    N, pose = prob.N, np.array([x, y, theta])
+    ego = Polygon.rectangle(3.0, 2.0).transformed(pose)
+    cov = np.diag([sx**2, sy**2])
+    risk = Ellipse(np.zeros(2), kappa**2 * cov)
+    box = Polygon.rectangle(1.5, 1.0, center=(6.0, -5.0))
+    assume(distance(ego, risk) > 0.05 and distance(ego, box) > 0.05)
+    walker = EllipseSlot(np.zeros((N, 2)), np.tile(cov, (N, 1, 1)), kappa, 0.2)
+    static = PolygonSlot.static(box, N, 0.3)
+    area = Polygon.rectangle(40.0, 40.0)
+    ref = np.tile(pose, (N + 1, 1))
+    p, _ = prob.parameters(pose, np.zeros(2), ref, np.zeros(2), area, [walker], [static])
+    w = prob.initial_guess(ref, np.zeros((N, 2)))  # duals zero: every dual row off
+    for block, target in (("e0_2", distance(ego, risk) - 0.2), ("p0_2", distance(ego, box) - 0.3)):
+        g = np.asarray(gfun(prob.geometric_duals(w, p, block), p)).ravel()
+        rows = g[prob.g_slice(block)]
+        assert rows[0] == pytest.approx(target, abs=1e-4)  # the ε under the root: ≤ κ·1e-5
+        assert rows[1] == pytest.approx(1.0, abs=1e-9)  # ‖λ‖² (‖Aᵀλ‖² for the polygon)
+        np.testing.assert_allclose(rows[2:], 0.0, atol=1e-9)
