@@ -412,7 +412,8 @@ class SqpRtiBackend(SolverBackend):
         self._p_x0 = problem._p_index["x0"]
         self._cold: IpoptBackend | None = None
         self._prepared: dict[str, Any] | None = None
-        # per distance block: its rows and its dual columns (the repair's unit)
+        # per distance block: its rows and its dual columns (the repair's unit); the rows of
+        # all blocks stacked, with each block's offset, for one reduceat over them
         self._blocks: list[tuple[str, np.ndarray, np.ndarray]] = []
         for block in problem.distance_blocks():
             slot, k = block.rsplit("_", 1)
@@ -420,6 +421,9 @@ class SqpRtiBackend(SolverBackend):
                 [problem.w_slice(f"{slot}_lam{k}"), problem.w_slice(f"{slot}_mu{k}")]
             )
             self._blocks.append((block, problem.g_slice(block), cols))
+        sizes = [len(rows) for _, rows, _ in self._blocks]
+        self._block_rows = np.concatenate([r for _, r, _ in self._blocks] or [np.zeros(0, int)])
+        self._block_start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
 
     def _qp_solver(self) -> Any:
         cfg, prob = self.config, self.problem
@@ -571,8 +575,11 @@ class SqpRtiBackend(SolverBackend):
         are not touched, and the iterate is accepted under the unchanged test.
         """
         prob, tol = self.problem, self.config.constr_viol_tol
+        if not self._blocks:
+            return w, g
         viol = np.maximum(lbg - g, g - prob._ubg)
-        bad = [b for b in self._blocks if float(np.max(viol[b[1]])) > tol]
+        worst = np.maximum.reduceat(viol[self._block_rows], self._block_start)
+        bad = [self._blocks[i] for i in np.flatnonzero(worst > tol)]
         if not bad:
             return w, g
         new = w
