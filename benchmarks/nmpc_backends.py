@@ -9,8 +9,9 @@
    :meth:`NMPCProblem.translate`), the backends interleaved cycle by cycle in a rotating
    order, so that all see the same machine load. Per backend: wall ms median / p95 / p99,
    thread CPU ms median, the solver's success rate, the IPOPT / backend ratio of medians,
-   and max |Δu₀| against IPOPT's plan of the same cycle. sqp-rti also reports its
-   preparation and feedback medians; "no dual repair" is gauss-newton with
+   and max |Δu₀| against IPOPT's plan of the same cycle; "p99 warm" leaves out each
+   episode's first, cold cycle (no multipliers: sqp-rti solves it with IPOPT). sqp-rti also
+   reports its preparation and feedback medians; "no dual repair" is gauss-newton with
    ``rti_dual_repair=False``, for the comparison in the same run.
 2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
    area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
@@ -135,7 +136,16 @@ def replay(
         for name, kw in variants
     }
     out: dict[str, dict[str, Any]] = {
-        name: {"ms": [], "cpu": [], "prep": [], "feedback": [], "ok": [], "du": [], "iters": []}
+        name: {
+            "ms": [],
+            "cpu": [],
+            "prep": [],
+            "feedback": [],
+            "ok": [],
+            "du": [],
+            "iters": [],
+            "warm": [],
+        }
         for name in probs
     }
     names = list(probs)
@@ -159,6 +169,7 @@ def replay(
             o["feedback"].append(res.feedback_ms)
             o["ok"].append(res.success)
             o["iters"].append(res.iterations)
+            o["warm"].append(lam_g is not None)
             if res.success and cyc.result.success:
                 o["du"].append(float(np.max(np.abs(res.controls[0] - cyc.result.controls[0]))))
     return out
@@ -173,12 +184,14 @@ def replay_table(
         f"#### {title}: {len(stats['ipopt']['ms'])} replayed IPOPT cycles "
         f"(target for the fastest: median ≤ {target[0]:g} ms, p99 ≤ {target[1]:g} ms)",
         "",
-        "| backend | median ms | p95 ms | p99 ms | CPU median ms | prep / feedback median ms "
-        "| median iters | success | IPOPT / backend (wall, CPU) | max abs Δu₀ vs IPOPT |",
-        "|---|---:|---:|---:|---:|---|---:|---:|---|---:|",
+        "| backend | median ms | p95 ms | p99 ms | p99 warm ms | CPU median ms "
+        "| prep / feedback median ms | median iters | success | IPOPT / backend (wall, CPU) "
+        "| max abs Δu₀ vs IPOPT |",
+        "|---|---:|---:|---:|---:|---:|---|---:|---:|---|---:|",
     ]
     for name, o in stats.items():
         med, cpu = float(np.median(o["ms"])), float(np.median(o["cpu"]))
+        warm = [ms for ms, w in zip(o["ms"], o["warm"], strict=True) if w]
         split = (
             f"{np.median(o['prep']):.2f} / {np.median(o['feedback']):.2f}"
             if name.startswith("sqp-rti")
@@ -187,7 +200,8 @@ def replay_table(
         du = f"{max(o['du']):.2g}" if o["du"] and name != "ipopt" else "–"
         lines.append(
             f"| {name} | {med:.2f} | {_pct(o['ms'], 95):.2f} | {_pct(o['ms'], 99):.2f} | "
-            f"{cpu:.2f} | {split} | {np.median(o['iters']):.0f} | {np.mean(o['ok']):.1%} | "
+            f"{_pct(warm, 99):.2f} | {cpu:.2f} | {split} | {np.median(o['iters']):.0f} | "
+            f"{np.mean(o['ok']):.1%} | "
             f"{ref / med:.1f}×, {ref_cpu / cpu:.1f}× | {du} |"
         )
     return [*lines, ""]
