@@ -11,8 +11,8 @@
    thread CPU ms median, the solver's success rate, the IPOPT / backend ratio of medians,
    and max |Δu₀| against IPOPT's plan of the same cycle; "p99 warm" leaves out each
    episode's first, cold cycle (no multipliers: sqp-rti solves it with IPOPT). sqp-rti also
-   reports its preparation and feedback medians; "no dual repair" is gauss-newton with
-   ``rti_dual_repair=False``, for the comparison in the same run.
+   reports its preparation and feedback medians; "dual repair" is gauss-newton with
+   ``rti_dual_repair=True``, for the comparison in the same run.
 2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
    area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
    check of every executed plan (the footprint at each planned pose against each risk
@@ -57,8 +57,8 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
         {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "codegen": True},
     ),
     (
-        "sqp-rti gauss-newton, no dual repair",
-        {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "rti_dual_repair": False},
+        "sqp-rti gauss-newton, dual repair",
+        {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "rti_dual_repair": True},
     ),
 )
 TARGETS = {"lane": (2.0, 8.0), "open area": (4.0, 15.0), "highway K=5": (5.0, math.inf)}

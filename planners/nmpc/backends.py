@@ -14,10 +14,10 @@ planner does not know which one runs (README "Solver backends"):
   measured state arrives (:meth:`~SqpRtiBackend.feedback`), then check the new iterate: a
   failed QP, or a constraint violated by more than ``constr_viol_tol`` at the iterate (g
   evaluated there), after ``rti_max_iter`` iterations, gives ``success=False``, so the
-  planner's fallback runs. Before the check, a distance block the step left violated gets
-  the geometric duals of its new pose where they reduce its violation
-  (``rti_dual_repair``; the poses are not touched). A cold start (no multipliers) is solved
-  to convergence by IPOPT.
+  planner's fallback runs. With ``rti_dual_repair``, before the check, a distance block the
+  step left violated gets the geometric duals of its new pose where they reduce its
+  violation (the poses are not touched). A cold start (no multipliers) is solved to
+  convergence by IPOPT.
 
 With ``NMPCConfig.codegen`` each backend compiles its functions to C once
 (:mod:`planners.nmpc.codegen`) and loads them from the cache afterwards.

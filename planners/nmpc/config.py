@@ -109,8 +109,10 @@ class NMPCConfig(LayeredConfig):
     rti_max_iter: int = 5
     #: sqp-rti: where a QP step leaves a distance block's rows violated, put the geometric
     #: duals of the new pose in (they meet the dual rows exactly) before the iterate is
-    #: checked, so that a pose far enough from the obstacle needs no second QP
-    rti_dual_repair: bool = True
+    #: checked, so that a pose far enough from the obstacle needs no second QP. Off by
+    #: default: fewer QPs and fallbacks, but the accepted iterates are less converged and the
+    #: closed loop slower to the goal (measured: README "Solver backends")
+    rti_dual_repair: bool = False
     fatrop_mu_init: float = 0.1  #: fatrop's initial barrier parameter (it has no dual warm start)
 
     def __post_init__(self) -> None:

@@ -26,7 +26,7 @@ def test_rti_settings_are_checked() -> None:
         NMPCConfig(rti_hessian="bfgs")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="fatrop_mu_init"):
         NMPCConfig(fatrop_mu_init=0.0)
-    assert NMPCConfig().rti_dual_repair is True
+    assert NMPCConfig().rti_dual_repair is False
     with pytest.raises(TypeError, match="rti_dual_repair"):
         NMPCConfig(rti_dual_repair=1)  # type: ignore[arg-type]
 
