@@ -577,7 +577,7 @@ class SqpRtiBackend(SolverBackend):
         prob, tol = self.problem, self.config.constr_viol_tol
         if not self._blocks:
             return w, g
-        viol = np.maximum(lbg - g, g - prob._ubg)
+        viol = self._row_violation(g, lbg)
         worst = np.maximum.reduceat(viol[self._block_rows], self._block_start)
         bad = [self._blocks[i] for i in np.flatnonzero(worst > tol)]
         if not bad:
@@ -587,15 +587,19 @@ class SqpRtiBackend(SolverBackend):
             new = prob.geometric_duals(new, p, name)
         _, g_dm = self._eval(new, p)
         g_new = np.asarray(g_dm).ravel()
-        viol_new = np.maximum(lbg - g_new, g_new - prob._ubg)
+        viol_new = self._row_violation(g_new, lbg)
         for _, rows, cols in bad:
             if not float(np.max(viol_new[rows])) < float(np.max(viol[rows])):
                 new[cols], g_new[rows] = w[cols], g[rows]
         return new, g_new
 
+    def _row_violation(self, g: np.ndarray, lbg: np.ndarray) -> np.ndarray:
+        """How far each row of ``g`` is outside ``[lbg, ubg]`` (≤ 0 inside)."""
+        return np.maximum(lbg - g, g - self.problem._ubg)
+
     def _violation(self, w: np.ndarray, g: np.ndarray, lbg: np.ndarray) -> float:
         prob = self.problem
-        viol_g = np.maximum(lbg - g, g - prob._ubg)
+        viol_g = self._row_violation(g, lbg)
         viol_w = np.maximum(prob._lbw - w, w - prob._ubw)
         worst = max(float(np.max(viol_g, initial=0.0)), float(np.max(viol_w, initial=0.0)))
         return worst if np.isfinite(worst) else math.inf
