@@ -17,12 +17,13 @@ from planners.nmpc.config import (
     PlanResult,
     PolygonSlot,
 )
-from planners.nmpc.problem import NMPCProblem, StageStructure
+from planners.nmpc.problem import DistanceBlock, NMPCProblem, StageStructure
 
 __all__ = [
     "BACKENDS",
     "QP_SOLVERS",
     "SUCCESS_STATUSES",
+    "DistanceBlock",
     "EllipseSlot",
     "NMPCConfig",
     "NMPCProblem",

@@ -38,6 +38,7 @@ from planners.nmpc import codegen
 from planners.nmpc.config import CAP_STATUS, SUCCESS_STATUSES, NMPCConfig, PlanResult
 
 __all__ = [
+    "DistanceBlock",
     "FatropBackend",
     "IpoptBackend",
     "SolverBackend",
@@ -55,6 +56,25 @@ class StageStructure:
     nx: tuple[int, ...]  #: states of stage k (the gap-closing rows into it)
     nu: tuple[int, ...]  #: controls and auxiliaries of stage k (the last stage's too)
     ng: tuple[int, ...]  #: path constraints of stage k
+
+
+@dataclass(frozen=True, eq=False)
+class DistanceBlock:
+    """One distance constraint of the NLP: obstacle slot ``slot`` of kind ``kind`` (``"e"``
+    an ellipse slot, ``"p"`` a polygon slot) at stage ``stage`` (1 … N). Its rows depend only
+    on ``x_stage``, its own duals and its own slack."""
+
+    kind: str
+    slot: int
+    stage: int
+    rows: np.ndarray  #: its constraint rows in ``g`` (the distance bound, then the dual rows)
+    lam: np.ndarray  #: the columns of its dual λ in ``w``
+    mu: np.ndarray  #: the columns of its dual μ in ``w``
+
+    @property
+    def name(self) -> str:
+        """The block's name in ``g`` (``e0_4``, ``p1_2``, …)."""
+        return f"{self.kind}{self.slot}_{self.stage}"
 
 
 class NMPCProblem(Protocol):
@@ -76,8 +96,8 @@ class NMPCProblem(Protocol):
     def states_of(self, w: np.ndarray) -> np.ndarray: ...
     def controls_of(self, w: np.ndarray) -> np.ndarray: ...
     def slack_of(self, w: np.ndarray) -> float: ...
-    def distance_blocks(self) -> list[str]: ...
-    def geometric_duals(self, w: np.ndarray, p: np.ndarray, block: str) -> np.ndarray: ...
+    def distance_blocks(self) -> list[DistanceBlock]: ...
+    def geometric_duals(self, w: np.ndarray, p: np.ndarray, block: DistanceBlock) -> np.ndarray: ...
 
 
 #: the oracle functions an ``nlpsol`` loads from a compiled library
@@ -412,17 +432,11 @@ class SqpRtiBackend(SolverBackend):
         self._p_x0 = problem._p_index["x0"]
         self._cold: IpoptBackend | None = None
         self._prepared: dict[str, Any] | None = None
-        # per distance block: its rows and its dual columns (the repair's unit); the rows of
-        # all blocks stacked, with each block's offset, for one reduceat over them
-        self._blocks: list[tuple[str, np.ndarray, np.ndarray]] = []
-        for block in problem.distance_blocks():
-            slot, k = block.rsplit("_", 1)
-            cols = np.concatenate(
-                [problem.w_slice(f"{slot}_lam{k}"), problem.w_slice(f"{slot}_mu{k}")]
-            )
-            self._blocks.append((block, problem.g_slice(block), cols))
-        sizes = [len(rows) for _, rows, _ in self._blocks]
-        self._block_rows = np.concatenate([r for _, r, _ in self._blocks] or [np.zeros(0, int)])
+        # the distance blocks (the repair's unit) and their rows stacked, with each block's
+        # offset, for one reduceat over them
+        self._blocks = problem.distance_blocks()
+        sizes = [len(b.rows) for b in self._blocks]
+        self._block_rows = np.concatenate([b.rows for b in self._blocks] or [np.zeros(0, int)])
         self._block_start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
 
     def _qp_solver(self) -> Any:
@@ -583,14 +597,17 @@ class SqpRtiBackend(SolverBackend):
         if not bad:
             return w, g
         new = w
-        for name, _, _ in bad:
-            new = prob.geometric_duals(new, p, name)
+        for block in bad:
+            new = prob.geometric_duals(new, p, block)
         _, g_dm = self._eval(new, p)
         g_new = np.asarray(g_dm).ravel()
         viol_new = self._row_violation(g_new, lbg)
-        for _, rows, cols in bad:
+        for block in bad:
+            rows = block.rows
             if not float(np.max(viol_new[rows])) < float(np.max(viol[rows])):
-                new[cols], g_new[rows] = w[cols], g[rows]
+                for cols in (block.lam, block.mu):
+                    new[cols] = w[cols]
+                g_new[rows] = g[rows]
         return new, g_new
 
     def _row_violation(self, g: np.ndarray, lbg: np.ndarray) -> np.ndarray:

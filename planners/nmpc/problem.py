@@ -40,7 +40,7 @@ from planners.collision import (
     polygon_block,
     polygon_dual_guess,
 )
-from planners.nmpc.backends import SqpRtiBackend, StageStructure, make_backend
+from planners.nmpc.backends import DistanceBlock, SqpRtiBackend, StageStructure, make_backend
 from planners.nmpc.config import (
     EllipseSlot,
     NMPCConfig,
@@ -50,7 +50,7 @@ from planners.nmpc.config import (
 from raltper_gym.dynamics import KinematicBicycle, VehicleModel
 from raltper_gym.geometry import Disk, Ellipse, Polygon
 
-__all__ = ["NMPCProblem", "StageStructure"]
+__all__ = ["DistanceBlock", "NMPCProblem", "StageStructure"]
 
 _PAD_OFFSET = 1.0  # m, how far outside a polygon its padding faces lie
 _WEIGHTS = ("w_ref", "w_goal", "w_u", "w_du", "slack_penalty")
@@ -586,26 +586,33 @@ class NMPCProblem:
         np.add.at(lam_full, order, lam)
         return lam_full, mu
 
-    def distance_blocks(self) -> list[str]:
-        """Names of the distance-constraint blocks (``e{j}_{k}``, ``p{j}_{k}``, k = 1 … N):
-        each block's rows depend only on ``x_k``, its own duals and its own slack."""
+    def distance_blocks(self) -> list[DistanceBlock]:
+        """The distance-constraint blocks (``e{j}_{k}``, ``p{j}_{k}``, k = 1 … N) in stage
+        order: each one's rows and dual columns (:class:`DistanceBlock`)."""
+        wi = self._w_index
         return [
-            f"{kind}{j}_{k}"
+            DistanceBlock(
+                kind,
+                j,
+                k,
+                self._g_index[f"{kind}{j}_{k}"],
+                wi[f"{kind}{j}_lam{k}"],
+                wi[f"{kind}{j}_mu{k}"],
+            )
             for k in range(1, self.N + 1)
             for kind, n in (("e", self._ne), ("p", self._npoly))
             for j in range(n)
         ]
 
-    def geometric_duals(self, w: np.ndarray, p: np.ndarray, block: str) -> np.ndarray:
-        """``w`` with the duals ``(λ, μ)`` of distance block ``block`` (``e{j}_{k}`` or
-        ``p{j}_{k}``) replaced by the geometric ones at the pose ``x_k`` of ``w`` and the
-        obstacle of ``p`` (:meth:`initial_guess`'s; for an ellipse the optimal dual, for a
-        Gaussian-centre polygon the deterministic polygon's). Returns a copy."""
-        kind, rest = block[0], block[1:]
-        j, k = (int(v) for v in rest.split("_"))
+    def geometric_duals(self, w: np.ndarray, p: np.ndarray, block: DistanceBlock) -> np.ndarray:
+        """``w`` with the duals ``(λ, μ)`` of distance block ``block`` (one of
+        :meth:`distance_blocks`) replaced by the geometric ones at the pose ``x_k`` of ``w``
+        and the obstacle of ``p`` (:meth:`initial_guess`'s; for an ellipse the optimal dual,
+        for a Gaussian-centre polygon the deterministic polygon's). Returns a copy."""
+        j, k = block.slot, block.stage
         ix, wi, N = self._p_index, self._w_index, self.N
         pose = w[wi[f"x{k}"]][:3]
-        if kind == "e":
+        if block.kind == "e":
             mean = p[ix[f"e{j}_mean"]].reshape(N, 2)[k - 1]
             c = p[ix[f"e{j}_cov"]].reshape(N, 3)[k - 1]
             cov = np.array([[c[0], c[1]], [c[1], c[2]]])
@@ -616,8 +623,8 @@ class NMPCProblem:
             world = Polygon.from_halfspaces(A, p[ix[f"p{j}_b"]] + A @ center)
             lam, mu = self._polygon_dual(A, world, pose)
         out = w.copy()
-        out[wi[f"{kind}{j}_lam{k}"]] = lam
-        out[wi[f"{kind}{j}_mu{k}"]] = mu
+        out[block.lam] = lam
+        out[block.mu] = mu
         return out
 
     def shift(self, vec: np.ndarray, kind: str) -> np.ndarray:

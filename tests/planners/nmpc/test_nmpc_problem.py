@@ -238,9 +238,13 @@ def test_geometric_duals_meet_the_dual_rows_and_give_the_distance(
     ref = np.tile(pose, (N + 1, 1))
     p, _ = prob.parameters(pose, np.zeros(2), ref, np.zeros(2), area, [walker], [static])
     w = prob.initial_guess(ref, np.zeros((N, 2)))  # duals zero: every dual row off
-    for block, target in (("e0_2", distance(ego, risk) - 0.2), ("p0_2", distance(ego, box) - 0.3)):
+    blocks = {b.name: b for b in prob.distance_blocks()}
+    for name, target in (("e0_2", distance(ego, risk) - 0.2), ("p0_2", distance(ego, box) - 0.3)):
+        block = blocks[name]
+        assert (block.kind, block.slot, block.stage) == (name[0], 0, 2)
+        np.testing.assert_array_equal(block.rows, prob.g_slice(name))
         g = np.asarray(gfun(prob.geometric_duals(w, p, block), p)).ravel()
-        rows = g[prob.g_slice(block)]
+        rows = g[block.rows]
         assert rows[0] == pytest.approx(target, abs=1e-4)  # the ε under the root: ≤ κ·1e-5
         assert rows[1] == pytest.approx(1.0, abs=1e-9)  # ‖λ‖² (‖Aᵀλ‖² for the polygon)
         np.testing.assert_allclose(rows[2:], 0.0, atol=1e-9)
