@@ -225,11 +225,13 @@ class IpoptBackend(SolverBackend):
             opts["ipopt.max_cpu_time"] = float(cfg.max_cpu_time)
         for key, value in cfg.ipopt_options.items():
             opts[key if "." in key else f"ipopt.{key}"] = value
+        wopts = dict(opts)
+        if cfg.max_iter_cold is not None:
+            opts["ipopt.max_iter"] = int(cfg.max_iter_cold)
         self.opts = opts
         nlp = problem._nlp
         self.solver = ca.nlpsol("raltper_nmpc", "ipopt", nlp, opts)
         self.solver_warm: Any = None
-        wopts = dict(opts)
         if cfg.warm_start_multipliers and warm:
             wopts.update(
                 {

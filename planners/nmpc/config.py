@@ -83,6 +83,10 @@ class NMPCConfig(LayeredConfig):
     acceptable_iter: int = 3  #: IPOPT acceptable_iter
     constr_viol_tol: float = 1e-4  #: IPOPT constr_viol_tol and acceptable_constr_viol_tol
     max_iter: int = 200  #: IPOPT iterations per solve: the deterministic budget
+    #: IPOPT iterations of a cold solve (no multipliers: the first of an episode, one seeded
+    #: from the path after a failure, a re-solve from a contingency), which needs more than a
+    #: warm-started one; None: ``max_iter``
+    max_iter_cold: int | None = None
     #: CPU safety cap per solve (s); None: no cap. Far above a normal solve by default
     max_cpu_time: float | None = 2.0
     warm_start_multipliers: bool = True  #: pass shifted multipliers (lam_g, lam_x) to IPOPT
@@ -135,6 +139,8 @@ class NMPCConfig(LayeredConfig):
             raise ValueError(f"max_cpu_time must be > 0 s or None, got {self.max_cpu_time}")
         if int(self.max_iter) < 1:
             raise ValueError(f"max_iter must be >= 1, got {self.max_iter}")
+        if self.max_iter_cold is not None and int(self.max_iter_cold) < 1:
+            raise ValueError(f"max_iter_cold must be >= 1 or None, got {self.max_iter_cold}")
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown NMPC backend {self.backend!r}; valid: {', '.join(BACKENDS)}")
         if self.qp_solver not in QP_SOLVERS:

@@ -89,6 +89,24 @@ def test_backends_solve_the_same_nlp() -> None:
             )
 
 
+def test_ipopt_gives_cold_solves_their_own_iteration_budget() -> None:
+    """``max_iter_cold`` bounds the solves IPOPT starts without multipliers and ``max_iter``
+    the warm-started ones: with a budget of 2, the cold start runs out of iterations; with
+    ``max_iter_cold`` it converges, and the warm start from its shifted plan keeps to 2."""
+    x = np.zeros(3)
+    tight = _problem("ipopt", max_iter=2)
+    cold = tight.solve(*_cycle(tight, x))
+    assert not cold.success and cold.status == "Maximum_Iterations_Exceeded"
+    assert cold.iterations == 2
+    both = _problem("ipopt", max_iter=2, max_iter_cold=300)
+    first = both.solve(*_cycle(both, x))
+    assert first.success and first.iterations > 2
+    x1 = DifferentialDrive().step(x, first.controls[0], both.config.dt)
+    warm = both.solve(*_cycle(both, x1, first))
+    assert warm.iterations <= 2
+    assert both.config.replace(max_iter_cold=None).max_iter_cold is None
+
+
 def test_sqp_rti_splits_preparation_and_feedback() -> None:
     prob = _problem("sqp-rti")
     x = np.zeros(3)

@@ -27,6 +27,8 @@ def test_rti_settings_are_checked() -> None:
     with pytest.raises(ValueError, match="fatrop_mu_init"):
         NMPCConfig(fatrop_mu_init=0.0)
     assert NMPCConfig().rti_dual_repair is False
+    with pytest.raises(ValueError, match="max_iter_cold"):
+        NMPCConfig(max_iter_cold=0)
     with pytest.raises(TypeError, match="rti_dual_repair"):
         NMPCConfig(rti_dual_repair=1)  # type: ignore[arg-type]
 
