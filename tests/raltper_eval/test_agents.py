@@ -194,7 +194,11 @@ def test_recorded_metrics_reproduce(algo: str, env_id: str) -> None:
     for a, b in zip(again["episodes"], recorded["episodes"][:20], strict=True):
         assert a["success"] == b["success"] and a["collision"] == b["collision"]
         assert a["steps"] == b["steps"]
-        assert a["path_length_m"] == pytest.approx(b["path_length_m"], abs=1e-6)
+        # torch's CPU kernels differ by instruction set (PyTorch does not promise identical
+        # results across platforms): on an AVX2-only AMD EPYC the float32 actions of the
+        # recorded agents move a path length by up to 1.8e-5 of itself (SAC, open area),
+        # while every outcome and step count above stays exact
+        assert a["path_length_m"] == pytest.approx(b["path_length_m"], rel=1e-4, abs=1e-6)
 
 
 def test_the_shipped_agents_make_their_envs_from_the_plain_id() -> None:
