@@ -12,7 +12,8 @@
    and max |Δu₀| against IPOPT's plan of the same cycle; "p99 warm" leaves out each
    episode's first, cold cycle (no multipliers: sqp-rti solves it with IPOPT). sqp-rti also
    reports its preparation and feedback medians; "dual repair" is gauss-newton with
-   ``rti_dual_repair=True``, for the comparison in the same run.
+   ``rti_dual_repair=True``, and "piqp-casadi" the fastest setting with CasADi's PIQP
+   plugin instead of PIQP's own package, for the comparisons in the same run.
 2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
    area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
    check of every executed plan (the footprint at each planned pose against each risk
@@ -59,6 +60,19 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     (
         "sqp-rti gauss-newton, dual repair",
         {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "rti_dual_repair": True},
+    ),
+)
+#: replayed only, for the comparison in the same run: the fastest setting with CasADi's PIQP
+#: plugin (the same QP steps, set up on every call) instead of PIQP's own package
+REPLAY_ONLY: tuple[tuple[str, dict[str, Any]], ...] = (
+    (
+        "sqp-rti gauss-newton+codegen, piqp-casadi",
+        {
+            "backend": "sqp-rti",
+            "rti_hessian": "gauss-newton",
+            "codegen": True,
+            "qp_solver": "piqp-casadi",
+        },
     ),
 )
 TARGETS = {"lane": (2.0, 8.0), "open area": (4.0, 15.0), "highway K=5": (5.0, math.inf)}
@@ -405,7 +419,7 @@ def main(argv: list[str] | None = None) -> str:
                 else gym.make(env_id)
             )
             rec = record(env, factory(env), seeds, steps)
-            emit(replay_table(label, replay(rec, VARIANTS), TARGETS[label]))
+            emit(replay_table(label, replay(rec, VARIANTS + REPLAY_ONLY), TARGETS[label]))
 
     if "closed" not in args.skip:
         emit(

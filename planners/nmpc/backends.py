@@ -34,7 +34,7 @@ from typing import Any, ClassVar, Protocol
 import casadi as ca
 import numpy as np
 
-from planners.nmpc import codegen
+from planners.nmpc import codegen, qp
 from planners.nmpc.config import CAP_STATUS, SUCCESS_STATUSES, NMPCConfig, PlanResult
 
 __all__ = [
@@ -339,6 +339,29 @@ class FatropBackend(SolverBackend):
 
 
 # ---------------------------------------------------------------------------------- SQP-RTI
+class _Buffered:
+    """A CasADi function evaluated in place (``Function.buffer``): dense numpy inputs, its
+    outputs' nonzeros written into preallocated arrays, no ``DM`` on the way (on the lane's
+    RTI step the conversions took 0.5 ms of a 0.5 ms linearisation)."""
+
+    def __init__(self, f: Any) -> None:
+        self._buf, self._run = f.buffer()
+        self._n_in = [int(f.nnz_in(i)) for i in range(f.n_in())]
+        self._out = [np.zeros(int(f.nnz_out(i))) for i in range(f.n_out())]
+        for i, out in enumerate(self._out):
+            self._buf.set_res(i, out.data)
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        """The outputs' nonzeros (copies) at the dense inputs ``args``."""
+        keep = [np.ascontiguousarray(a, dtype=float).ravel() for a in args]
+        for i, (a, n) in enumerate(zip(keep, self._n_in, strict=True)):
+            if a.size != n:
+                raise ValueError(f"input {i} has {a.size} entries, the function takes {n}")
+            self._buf.set_arg(i, a.data)
+        self._run()
+        return [out.copy() for out in self._out]
+
+
 class _BlockConvexifier:
     """Clip the eigenvalues of a sparse symmetric matrix block by block (numpy, batched).
 
@@ -411,10 +434,11 @@ class SqpRtiBackend(SolverBackend):
         hess = ca.hessian(lagrangian, w)[0]
         # the diagonal in the pattern: the convexifier and the QP see every variable
         hess = hess + ca.SX(ca.Sparsity.diag(problem.n_w))
-        prep = ca.Function("rti_prep", [w, p, lam], [grad, g, jac, hess])
-        evaluate = ca.Function("rti_eval", [w, p], [f, g])
+        # dense gradient and g: evaluated into numpy arrays by their nonzeros (_Buffered)
+        grad, g_dense, f_dense = ca.densify(grad), ca.densify(g), ca.densify(f)
+        prep = ca.Function("rti_prep", [w, p, lam], [grad, g_dense, jac, hess])
+        evaluate = ca.Function("rti_eval", [w, p], [f_dense, g_dense])
         self._h_sp, self._a_sp = hess.sparsity(), jac.sparsity()
-        self._a_rows = np.asarray(self._a_sp.get_triplet()[0], dtype=int)  # row of each nonzero
         if cfg.codegen:
             key = self._key(cfg.rti_hessian)
             lib = codegen.compiled_library("raltper_rti", [prep, evaluate], key, cfg.codegen_dir)
@@ -425,10 +449,11 @@ class SqpRtiBackend(SolverBackend):
                 evaluate = ca.external("rti_eval", str(lib.path))
                 self.codegen_status = lib.how
         self._prep, self._eval = prep, evaluate
+        self._prep_nz, self._eval_nz = _Buffered(prep), _Buffered(evaluate)
         self._convexify = (
             _BlockConvexifier(self._h_sp, 1e-6) if cfg.rti_hessian == "exact" else None
         )
-        self.qp = self._qp_solver()
+        self.qp = qp.make_qp(cfg, self._h_sp, self._a_sp, problem.stage_structure())
         self._init_rows = problem.g_slice("init")
         self._x0_cols = problem.w_slice("x0")
         self._p_x0 = problem._p_index["x0"]
@@ -440,28 +465,6 @@ class SqpRtiBackend(SolverBackend):
         sizes = [len(b.rows) for b in self._blocks]
         self._block_rows = np.concatenate([b.rows for b in self._blocks] or [np.zeros(0, int)])
         self._block_start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-
-    def _qp_solver(self) -> Any:
-        cfg, prob = self.config, self.problem
-        opts: dict[str, Any] = {"print_time": False, "error_on_fail": False}
-        if cfg.qp_solver == "piqp":
-            # the RTI step needs the QP to 1e-6, not PIQP's default 1e-8 (≈ 10 % faster)
-            opts["piqp"] = {"eps_abs": 1e-6, "eps_rel": 1e-7}
-        elif cfg.qp_solver == "hpipm":
-            st = prob.stage_structure()
-            # CasADi's HPIPM has no controls at the last stage: a stage with no state ends it
-            opts.update(
-                {
-                    "N": st.N + 1,
-                    "nx": [*st.nx, 0],
-                    "nu": [*st.nu, 0],
-                    "ng": [*st.ng, 0],
-                    "hpipm": {"mode": "balance", "iter_max": 50},
-                }
-            )
-        else:  # osqp
-            opts["osqp"] = {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True}
-        return ca.conic("raltper_rti_qp", cfg.qp_solver, {"h": self._h_sp, "a": self._a_sp}, opts)
 
     # ------------------------------------------------------------------ the two phases
     def prepare(
@@ -484,9 +487,9 @@ class SqpRtiBackend(SolverBackend):
     def _linearise(
         self, p: np.ndarray, lbg: np.ndarray, w: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray
     ) -> dict[str, Any]:
-        grad, g, jac, hess = self._prep(w, p, lam_g)
+        grad, g, jac, hess = self._prep_nz(w, p, lam_g)
         if self._convexify is not None:
-            hess = ca.DM(self._h_sp, self._convexify(np.asarray(hess.nonzeros())))
+            hess = self._convexify(hess)
         return {
             "p": p,
             "lbg": lbg,
@@ -494,7 +497,7 @@ class SqpRtiBackend(SolverBackend):
             "lam_g": lam_g,
             "lam_x": lam_x,
             "grad": grad,
-            "g": np.asarray(g).ravel(),
+            "g": g,
             "jac": jac,
             "hess": hess,
         }
@@ -524,8 +527,8 @@ class SqpRtiBackend(SolverBackend):
                 status, ok = "rti_qp_failed", False
                 break
             w, lam_g, lam_x = step
-            f, g_dm = self._eval(w, p)
-            cost, g = float(f), np.asarray(g_dm).ravel()
+            f, g = self._eval_nz(w, p)
+            cost = float(f[0])
             if cfg.rti_dual_repair:
                 w, g = self._repair_duals(w, p, g, lin["lbg"])
             viol = self._violation(w, g, lin["lbg"])
@@ -550,31 +553,23 @@ class SqpRtiBackend(SolverBackend):
     def _qp_step(self, lin: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         prob = self.problem
         w, g = lin["w"], lin["g"]
-        lba, uba, jac = lin["lbg"] - g, prob._ubg - g, lin["jac"]
-        free = np.isneginf(lba) & np.isposinf(uba)  # the rows of an empty obstacle slot
-        if free.any():
-            # a zero row with bounds ±1, as PIQP would make it (without its warning per call)
-            nz = np.asarray(jac.nonzeros())
-            nz[free[self._a_rows]] = 0.0
-            jac = ca.DM(self._a_sp, nz)
-            lba, uba = np.where(free, -1.0, lba), np.where(free, 1.0, uba)
-        sol = self.qp(
-            h=lin["hess"],
-            g=lin["grad"],
-            a=jac,
-            lba=lba,
-            uba=uba,
-            lbx=prob._lbw - w,
-            ubx=prob._ubw - w,
-            lam_a0=lin["lam_g"],
-            lam_x0=lin["lam_x"],
+        step = self.qp.solve(
+            lin["hess"],
+            lin["grad"],
+            lin["jac"],
+            lin["lbg"] - g,
+            prob._ubg - g,
+            prob._lbw - w,
+            prob._ubw - w,
+            lin["lam_g"],
+            lin["lam_x"],
         )
-        if not self.qp.stats().get("success", False):
+        if step is None:
             return None
-        d = np.asarray(sol["x"]).ravel()
+        d, lam_g, lam_x = step
         if not np.all(np.isfinite(d)):
             return None
-        return w + d, np.asarray(sol["lam_a"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+        return w + d, lam_g, lam_x
 
     def _repair_duals(
         self, w: np.ndarray, p: np.ndarray, g: np.ndarray, lbg: np.ndarray
@@ -601,8 +596,7 @@ class SqpRtiBackend(SolverBackend):
         new = w
         for block in bad:
             new = prob.geometric_duals(new, p, block)
-        _, g_dm = self._eval(new, p)
-        g_new = np.asarray(g_dm).ravel()
+        g_new = self._eval_nz(new, p)[1]
         viol_new = self._row_violation(g_new, lbg)
         for block in bad:
             rows = block.rows

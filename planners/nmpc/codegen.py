@@ -80,9 +80,10 @@ def compiled_library(
 ) -> CompiledLibrary | None:
     """The shared library of ``functions`` for ``key``: from the cache, or compiled now.
 
-    ``prefix`` names the library (``{prefix}_{hash}.so``); ``key`` must change whenever the
-    functions do (the NMPC passes a serialisation of its NLP and settings). Returns None,
-    with a ``RuntimeWarning``, when no compiler works; the caller then keeps its functions.
+    ``prefix`` names the library (``{prefix}_{hash}.so``), the hash of ``key`` (the NMPC
+    passes a serialisation of its NLP and settings) and of the functions' serialisation.
+    Returns None, with a ``RuntimeWarning``, when no compiler works; the caller then keeps
+    its functions.
     """
     cc = compiler()
     if cc is None or not (os.path.isfile(cc) and os.access(cc, os.X_OK)):
@@ -94,7 +95,10 @@ def compiled_library(
         )
         return None
     out = cache_dir(folder)
-    lib = out / f"{prefix}_{_digest(prefix, key, cc)}.so"
+    # the functions themselves are part of the key, so that a change in what is compiled
+    # (outputs, their sparsity) never loads a library built for the old ones
+    whole = "\n".join([key, *(fn.serialize() for fn in functions)])
+    lib = out / f"{prefix}_{_digest(prefix, whole, cc)}.so"
     if lib.is_file():
         return CompiledLibrary(lib, "cached")
     out.mkdir(parents=True, exist_ok=True)

@@ -136,11 +136,11 @@ def test_sqp_rti_reports_a_failed_qp() -> None:
     real = backend.qp
 
     class FailingQP:
-        def __call__(self, **kw: Any) -> Any:
-            return real(**kw)
+        name = "failing"
 
-        def stats(self) -> dict[str, Any]:
-            return {"success": False, "return_status": "forced failure"}
+        def solve(self, *args: Any) -> Any:
+            assert real.solve(*args) is not None  # the real QP solves it
+            return None  # and this one reports a failure
 
     backend.qp = FailingQP()
     res = prob.solve(*_cycle(prob, x, prev))
@@ -214,3 +214,26 @@ def test_backend_classes_are_chosen_by_name() -> None:
         assert type(_problem(name).backend) is cls
     with pytest.raises(ValueError, match="stage-separable"):
         _problem("ipopt").stage_structure()
+
+
+def test_sqp_rti_evaluates_its_functions_in_place() -> None:
+    """The buffered evaluation (numpy in, nonzeros out) gives the CasADi call's values."""
+    prob = _problem("sqp-rti", rti_hessian="exact")
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    rng = np.random.default_rng(3)
+    p, _, w0, _, _ = _cycle(prob, np.zeros(3))
+    w, lam = w0 + 0.1 * rng.standard_normal(prob.n_w), rng.standard_normal(prob.n_g)
+    want = backend._prep(w, p, lam)
+    got = backend._prep_nz(w, p, lam)
+    for g, dm in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, np.asarray(dm.nonzeros()))
+    assert got[0].size == prob.n_w and got[1].size == prob.n_g  # dense gradient and g
+    f, g = backend._eval_nz(w, p)
+    f_dm, g_dm = backend._eval(w, p)
+    assert f[0] == float(f_dm)
+    np.testing.assert_array_equal(g, np.asarray(g_dm).ravel())
+    got[1][:] = np.nan  # copies: the next evaluation does not see the caller's changes
+    assert np.isfinite(backend._prep_nz(w, p, lam)[1]).all()
+    with pytest.raises(ValueError, match="entries"):
+        backend._eval_nz(w[:-1], p)

@@ -17,8 +17,8 @@ def test_backend_names_are_checked() -> None:
 
 
 def test_rti_settings_are_checked() -> None:
-    assert set(QP_SOLVERS) == {"piqp", "hpipm", "osqp"}
-    with pytest.raises(ValueError, match="piqp, hpipm, osqp"):
+    assert set(QP_SOLVERS) == {"piqp", "piqp-casadi", "hpipm", "osqp"}
+    with pytest.raises(ValueError, match="piqp, piqp-casadi, hpipm, osqp"):
         NMPCConfig(qp_solver="qpoases")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="rti_max_iter"):
         NMPCConfig(rti_max_iter=0)

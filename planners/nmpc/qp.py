@@ -1,0 +1,244 @@
+"""The QP solvers behind the SQP-RTI backend (:class:`~planners.nmpc.backends.SqpRtiBackend`).
+
+Each solves the RTI step's QP
+
+    min ½ dᵀ H d + gᵀ d   s.t.  lba ≤ A d ≤ uba,  lbx ≤ d ≤ ubx
+
+given the nonzeros of ``H`` and ``A`` in the column-major order of their fixed sparsity
+patterns (CasADi's), and returns the step with its multipliers in CasADi's convention
+(positive where an upper bound is active), or None when the QP fails:
+
+* :class:`PiqpQP` (``qp_solver="piqp"``) — PIQP through its own package, one persistent
+  sparse solver: the problem is set up once (ordering and symbolic factorisation of the KKT
+  system) and every later QP only updates the values (PIQP's ``update``). The same algorithm
+  and settings as CasADi's PIQP plugin, whose interface sets the solver up anew on every
+  call; measured on the RTI's recorded QPs, the same steps to 3e-11 and ≈ 30 % less time
+  (README "Solver backends"). Without the package it warns once and uses :class:`ConicQP`.
+* :class:`ConicQP` — CasADi's ``conic`` plugins: ``"piqp-casadi"``, ``"hpipm"`` (with the
+  OCP structure) and ``"osqp"``.
+
+Rows with no bound at all (the rows of an empty obstacle slot) are zeroed with bounds ±1 in
+both, as CasADi's PIQP plugin would make them, so that the two PIQP paths solve one QP.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any, Protocol
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sps
+
+from planners.nmpc.config import NMPCConfig
+
+__all__ = ["ConicQP", "PiqpQP", "RtiQP", "make_qp"]
+
+#: PIQP's tolerances for the RTI step: 1e-6, not PIQP's default 1e-8 (≈ 10 % faster); the
+#: duality-gap test keeps PIQP's default (loosening it changes the steps by up to 5e-4)
+PIQP_SETTINGS: dict[str, float] = {"eps_abs": 1e-6, "eps_rel": 1e-7}
+
+Step = tuple[np.ndarray, np.ndarray, np.ndarray]  # (d, lam_a, lam_x)
+
+
+class RtiQP(Protocol):
+    """One QP of the RTI: nonzeros of ``H`` and ``A``, the vectors; ``(d, lam_a, lam_x)``."""
+
+    name: str
+
+    def solve(
+        self,
+        h: np.ndarray,
+        g: np.ndarray,
+        a: np.ndarray,
+        lba: np.ndarray,
+        uba: np.ndarray,
+        lbx: np.ndarray,
+        ubx: np.ndarray,
+        lam_a0: np.ndarray,
+        lam_x0: np.ndarray,
+    ) -> Step | None: ...
+
+
+def _bound_free_rows(
+    a: np.ndarray, lba: np.ndarray, uba: np.ndarray, a_rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows with both bounds infinite become zero rows with bounds ±1."""
+    free = np.isneginf(lba) & np.isposinf(uba)
+    if not free.any():
+        return a, lba, uba
+    a = a.copy()
+    a[free[a_rows]] = 0.0
+    return a, np.where(free, -1.0, lba), np.where(free, 1.0, uba)
+
+
+class ConicQP:
+    """A CasADi ``conic`` plugin (``piqp`` as ``"piqp-casadi"``, ``hpipm``, ``osqp``)."""
+
+    def __init__(self, config: NMPCConfig, h_sp: Any, a_sp: Any, stages: Any = None) -> None:
+        plugin = "piqp" if config.qp_solver in ("piqp", "piqp-casadi") else config.qp_solver
+        self.name: str = plugin if plugin != "piqp" else "piqp-casadi"
+        opts: dict[str, Any] = {"print_time": False, "error_on_fail": False}
+        if plugin == "piqp":
+            opts["piqp"] = dict(PIQP_SETTINGS)
+        elif plugin == "hpipm":
+            st = stages
+            # CasADi's HPIPM has no controls at the last stage: a stage with no state ends it
+            opts.update(
+                {
+                    "N": st.N + 1,
+                    "nx": [*st.nx, 0],
+                    "nu": [*st.nu, 0],
+                    "ng": [*st.ng, 0],
+                    "hpipm": {"mode": "balance", "iter_max": 50},
+                }
+            )
+        else:  # osqp
+            opts["osqp"] = {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True}
+        self._h_sp, self._a_sp = h_sp, a_sp
+        self._a_rows = np.asarray(a_sp.get_triplet()[0], dtype=int)
+        self._qp = ca.conic("raltper_rti_qp", plugin, {"h": h_sp, "a": a_sp}, opts)
+
+    def solve(
+        self,
+        h: np.ndarray,
+        g: np.ndarray,
+        a: np.ndarray,
+        lba: np.ndarray,
+        uba: np.ndarray,
+        lbx: np.ndarray,
+        ubx: np.ndarray,
+        lam_a0: np.ndarray,
+        lam_x0: np.ndarray,
+    ) -> Step | None:
+        a, lba, uba = _bound_free_rows(a, lba, uba, self._a_rows)
+        sol = self._qp(
+            h=ca.DM(self._h_sp, h),
+            g=g,
+            a=ca.DM(self._a_sp, a),
+            lba=lba,
+            uba=uba,
+            lbx=lbx,
+            ubx=ubx,
+            lam_a0=lam_a0,
+            lam_x0=lam_x0,
+        )
+        if not self._qp.stats().get("success", False):
+            return None
+        d = np.asarray(sol["x"]).ravel()
+        return d, np.asarray(sol["lam_a"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+
+
+def _csc(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]) -> tuple[Any, np.ndarray]:
+    """A CSC matrix of the pattern and, for each of its stored entries, the index of the
+    input entry that lands there (so that ``M.data[:] = values[order]``)."""
+    m = sps.csc_matrix((np.arange(1, len(rows) + 1, dtype=float), (rows, cols)), shape=shape)
+    m.sort_indices()
+    order = m.data.astype(int) - 1
+    return m, order
+
+
+class PiqpQP:
+    """PIQP's sparse solver, set up on the first QP and updated in place afterwards.
+
+    PIQP's form is ``A x = b`` (the rows whose bounds are equal), ``h_l ≤ G x ≤ h_u`` (the
+    others) and ``x_l ≤ x ≤ x_u``, with the upper triangle of ``P``; the multipliers map
+    back as ``lam_a = y`` on the equality rows, ``z_u − z_l`` on the others and
+    ``lam_x = z_bu − z_bl``. A change in which rows are equalities sets the solver up anew.
+    PIQP is an interior point method: it takes no multiplier warm start.
+    """
+
+    name = "piqp"
+
+    def __init__(self, h_sp: Any, a_sp: Any) -> None:
+        import piqp  # the caller checked that it imports
+
+        self._piqp = piqp
+        self.n, self.m = int(h_sp.size1()), int(a_sp.size1())
+        hr, hc = (np.asarray(v, dtype=int) for v in h_sp.get_triplet())
+        self._a_rows, self._a_cols = (np.asarray(v, dtype=int) for v in a_sp.get_triplet())
+        upper = np.flatnonzero(hr <= hc)
+        self._P, order = _csc(hr[upper], hc[upper], (self.n, self.n))
+        self._p_take = upper[order]
+        self._solver: Any = None
+        self._eq: np.ndarray | None = None
+
+    def _setup_pattern(self, eq: np.ndarray) -> None:
+        rows, cols = self._a_rows, self._a_cols
+        self._eq = eq
+        self._rows_eq, self._rows_in = np.flatnonzero(eq), np.flatnonzero(~eq)
+        index = np.empty(self.m, dtype=int)
+        index[self._rows_eq] = np.arange(len(self._rows_eq))
+        index[self._rows_in] = np.arange(len(self._rows_in))
+        on_eq = np.flatnonzero(eq[rows])
+        on_in = np.flatnonzero(~eq[rows])
+        self._A, order = _csc(index[rows[on_eq]], cols[on_eq], (len(self._rows_eq), self.n))
+        self._a_take = on_eq[order]
+        self._G, order = _csc(index[rows[on_in]], cols[on_in], (len(self._rows_in), self.n))
+        self._g_take = on_in[order]
+        self._solver = None
+
+    def solve(
+        self,
+        h: np.ndarray,
+        g: np.ndarray,
+        a: np.ndarray,
+        lba: np.ndarray,
+        uba: np.ndarray,
+        lbx: np.ndarray,
+        ubx: np.ndarray,
+        lam_a0: np.ndarray,
+        lam_x0: np.ndarray,
+    ) -> Step | None:
+        piqp = self._piqp
+        a, lba, uba = _bound_free_rows(a, lba, uba, self._a_rows)
+        eq = lba == uba
+        if self._eq is None or not np.array_equal(eq, self._eq):
+            self._setup_pattern(eq)
+        P, A, G = self._P, self._A, self._G
+        P.data[:] = h[self._p_take]
+        A.data[:] = a[self._a_take]
+        G.data[:] = a[self._g_take]
+        b, h_l, h_u = lba[self._rows_eq], lba[self._rows_in], uba[self._rows_in]
+        g = np.asarray(g, dtype=float).ravel()
+        if self._solver is None:
+            solver = piqp.SparseSolver()
+            solver.settings.verbose = False
+            for key, value in PIQP_SETTINGS.items():
+                setattr(solver.settings, key, value)
+            solver.setup(P, g, A, b, G, h_l, h_u, lbx, ubx)
+            self._solver = solver
+        else:
+            self._solver.update(P=P, c=g, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=lbx, x_u=ubx)
+        if self._solver.solve() != piqp.PIQP_SOLVED:
+            return None
+        res = self._solver.result
+        d = np.array(res.x)
+        lam_a = np.empty(self.m)
+        lam_a[self._rows_eq] = res.y
+        lam_a[self._rows_in] = res.z_u - res.z_l
+        return d, lam_a, res.z_bu - res.z_bl
+
+
+_WARNED: set[str] = set()
+
+
+def make_qp(config: NMPCConfig, h_sp: Any, a_sp: Any, stages: Any) -> RtiQP:
+    """The QP solver ``config.qp_solver`` names (``"piqp"`` without the package: a warning,
+    then CasADi's PIQP plugin, the same algorithm, slower)."""
+    if config.qp_solver == "piqp":
+        try:
+            import piqp  # noqa: F401
+        except ImportError:
+            if "piqp" not in _WARNED:
+                _WARNED.add("piqp")
+                warnings.warn(
+                    "qp_solver='piqp' runs PIQP through its own package, which is not "
+                    "installed (pip install piqp); using CasADi's PIQP plugin instead "
+                    "(the same steps, ≈ 30 % slower)",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+            return ConicQP(config.replace(qp_solver="piqp-casadi"), h_sp, a_sp, stages)
+        return PiqpQP(h_sp, a_sp)
+    return ConicQP(config, h_sp, a_sp, stages)

@@ -1,0 +1,137 @@
+"""sqp-rti's QP solvers: PIQP's own package against CasADi's plugins, on the RTI's QPs."""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planners.nmpc import NMPCConfig, NMPCProblem
+from planners.nmpc.backends import SqpRtiBackend
+from planners.nmpc.qp import ConicQP, PiqpQP, make_qp
+from tests.planners.nmpc.test_backends import _cycle, _problem
+
+
+def _rti_qps(n_cycles: int = 4) -> tuple[NMPCProblem, list[dict[str, Any]]]:
+    """The QPs a short sqp-rti closed loop solves (each QP's arguments, as given)."""
+    prob = _problem("sqp-rti", rti_hessian="exact")
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    seen: list[dict[str, Any]] = []
+    real = backend.qp
+    assert isinstance(real, PiqpQP)  # the default, with the package installed
+
+    class Spy:
+        name = real.name
+
+        def solve(self, *args: Any) -> Any:
+            keys = ("h", "g", "a", "lba", "uba", "lbx", "ubx", "lam_a0", "lam_x0")
+            seen.append({k: np.array(v, dtype=float) for k, v in zip(keys, args, strict=True)})
+            return real.solve(*args)
+
+    backend.qp = Spy()
+    x = np.zeros(3)
+    prev = prob.solve(*_cycle(prob, x))  # cold: IPOPT
+    for _ in range(n_cycles):
+        prev = prob.solve(*_cycle(prob, x, prev))
+        assert prev.success
+        x = prev.states[1]
+    return prob, seen
+
+
+def _qp_args(q: dict[str, Any]) -> tuple[Any, ...]:
+    keys = ("h", "g", "a", "lba", "uba", "lbx", "ubx", "lam_a0", "lam_x0")
+    return tuple(q[k] for k in keys)
+
+
+def _kkt_residual(prob: NMPCProblem, backend: SqpRtiBackend, q: dict[str, Any], step: Any) -> float:
+    """‖H d + g + Aᵀ λ_a + λ_x‖∞ (CasADi's sign convention for the multipliers)."""
+    d, lam_a, lam_x = step
+    h = np.asarray(ca.DM(backend._h_sp, q["h"]).full())
+    a = np.asarray(ca.DM(backend._a_sp, q["a"]).full())
+    free = np.isneginf(q["lba"]) & np.isposinf(q["uba"])
+    a[free] = 0.0
+    return float(np.max(np.abs(h @ d + q["g"] + a.T @ lam_a + lam_x)))
+
+
+def test_piqp_package_and_casadi_plugin_solve_the_same_qps() -> None:
+    """The persistent solver (set up once, then updated) gives CasADi's PIQP steps and
+    multipliers, QP after QP; both satisfy stationarity in CasADi's convention."""
+    prob, qps = _rti_qps()
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    assert len(qps) >= 4
+    direct = PiqpQP(backend._h_sp, backend._a_sp)
+    plugin = ConicQP(prob.config.replace(qp_solver="piqp-casadi"), backend._h_sp, backend._a_sp)
+    assert plugin.name == "piqp-casadi"
+    for q in qps:
+        mine, theirs = direct.solve(*_qp_args(q)), plugin.solve(*_qp_args(q))
+        assert mine is not None and theirs is not None
+        for got, want in zip(mine, theirs, strict=True):
+            np.testing.assert_allclose(got, want, atol=1e-7, rtol=1e-7)
+        assert _kkt_residual(prob, backend, q, mine) < 1e-5
+    assert direct._solver is not None  # set up once: every later QP was an update
+
+
+def test_piqp_sets_up_anew_when_the_equality_rows_change() -> None:
+    """A row that turns from an inequality into an equality changes PIQP's A and G: the
+    solver is rebuilt and the step honours the new equality."""
+    prob, qps = _rti_qps(1)
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    direct = PiqpQP(backend._h_sp, backend._a_sp)
+    q = dict(qps[0])
+    first = direct.solve(*_qp_args(q))
+    assert first is not None
+    solver = direct._solver
+    a = np.asarray(ca.DM(backend._a_sp, q["a"]).full())
+    # an inequality row held at the value the first step gives it: still feasible
+    rows = np.flatnonzero((q["lba"] < q["uba"]) & np.isfinite(q["lba"]))
+    row = int(rows[np.argmin(a[rows] @ first[0] - q["lba"][rows])])
+    lba, uba = q["lba"].copy(), q["uba"].copy()
+    lba[row] = uba[row] = float(a[row] @ first[0]) + 0.01
+    q.update(lba=lba, uba=uba)
+    step = direct.solve(*_qp_args(q))
+    assert step is not None and direct._solver is not solver
+    assert a[row] @ step[0] == pytest.approx(lba[row], abs=1e-6)
+    assert step[1][row] != 0.0  # the new equality carries a multiplier
+
+
+@pytest.mark.parametrize("name", ["hpipm", "osqp"])
+def test_casadi_qp_plugins_agree_with_piqp(name: str) -> None:
+    prob, qps = _rti_qps(1)
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    cfg = prob.config.replace(qp_solver=name)
+    other = make_qp(cfg, backend._h_sp, backend._a_sp, prob.stage_structure())
+    assert isinstance(other, ConicQP) and other.name == name
+    direct = PiqpQP(backend._h_sp, backend._a_sp)
+    for q in qps[:2]:
+        want, got = direct.solve(*_qp_args(q)), other.solve(*_qp_args(q))
+        assert want is not None and got is not None
+        np.testing.assert_allclose(got[0], want[0], atol=1e-3)
+
+
+def test_without_the_piqp_package_the_casadi_plugin_runs_with_a_warning(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from planners.nmpc import qp as qp_module
+
+    monkeypatch.setitem(sys.modules, "piqp", None)  # import piqp raises ImportError
+    monkeypatch.setattr(qp_module, "_WARNED", set())
+    with pytest.warns(RuntimeWarning, match="pip install piqp"):
+        prob = _problem("sqp-rti")
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    assert isinstance(backend.qp, ConicQP) and backend.qp.name == "piqp-casadi"
+    x = np.zeros(3)
+    prev = prob.solve(*_cycle(prob, x))
+    assert prob.solve(*_cycle(prob, x, prev)).success  # the plugin's RTI step
+    # warned once per process, not per problem
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        make_qp(NMPCConfig(), backend._h_sp, backend._a_sp, prob.stage_structure())
