@@ -3,9 +3,9 @@
 :func:`compiled_library` writes the C code of some functions (CasADi's ``CodeGenerator``),
 compiles it with the system's C compiler and keeps the ``.so`` in a cache folder, under a
 name that carries a hash of everything that defines it (the caller's key — for the NMPC a
-serialisation of the NLP and the backend settings —, the CasADi version and the compiler
-flags). A later build of the same problem finds the library and loads it without
-compiling; a changed problem has another hash, so it is compiled anew.
+serialisation of the NLP and the backend settings —, the functions' own serialisation, the
+CasADi version and the compiler flags). A later build of the same problem finds the library
+and loads it without compiling; a changed problem has another hash, so it is compiled anew.
 
 The cache folder is the caller's, else ``$RALTPER_CACHE_DIR``, else ``~/.cache/raltper_gym``
 (subfolder ``nmpc``). Without a working compiler (none found, or compiling fails) a

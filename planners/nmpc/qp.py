@@ -234,8 +234,8 @@ def make_qp(config: NMPCConfig, h_sp: Any, a_sp: Any, stages: Any) -> RtiQP:
                 _WARNED.add("piqp")
                 warnings.warn(
                     "qp_solver='piqp' runs PIQP through its own package, which is not "
-                    "installed (pip install piqp); using CasADi's PIQP plugin instead "
-                    "(the same steps, ≈ 30 % slower)",
+                    "installed (pip install 'piqp>=0.7,<0.8'); using CasADi's PIQP plugin "
+                    "instead (the same steps, ≈ 30 % slower)",
                     RuntimeWarning,
                     stacklevel=3,
                 )

@@ -119,3 +119,26 @@ def test_cache_folder_from_the_environment(tmp_path: Path, monkeypatch: pytest.M
     assert codegen.cache_dir(tmp_path / "mine") == tmp_path / "mine" / "nmpc"
     monkeypatch.delenv("RALTPER_CACHE_DIR")
     assert codegen.cache_dir() == Path.home() / ".cache" / "raltper_gym" / "nmpc"
+
+
+@pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler on this machine")
+def test_the_same_key_with_other_functions_compiles_anew(
+    tmp_path: Path, compile_calls: list[list[str]]
+) -> None:
+    """The functions are part of the hash: a caller whose key forgot a change in what it
+    compiles (here: an output made dense) never loads the library of the old functions."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", 3)
+    y = ca.SX(3, 1)  # a structural zero in the middle
+    y[0], y[2] = x[0], x[2]
+    sparse = ca.Function("f", [x], [y])
+    dense = ca.Function("f", [x], [ca.densify(y)])
+    assert sparse.nnz_out(0) == 2 and dense.nnz_out(0) == 3
+    one = codegen.compiled_library("probe", [sparse], "key", tmp_path)
+    two = codegen.compiled_library("probe", [dense], "key", tmp_path)
+    again = codegen.compiled_library("probe", [dense], "key", tmp_path)
+    assert one is not None and two is not None and again is not None
+    assert one.path != two.path and (one.how, two.how, again.how) == ("compiled",) * 2 + ("cached",)
+    assert again.path == two.path and len(compile_calls) == 2
+    assert ca.external("f", str(two.path)).nnz_out(0) == 3

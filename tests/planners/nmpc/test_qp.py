@@ -123,7 +123,7 @@ def test_without_the_piqp_package_the_casadi_plugin_runs_with_a_warning(
 
     monkeypatch.setitem(sys.modules, "piqp", None)  # import piqp raises ImportError
     monkeypatch.setattr(qp_module, "_WARNED", set())
-    with pytest.warns(RuntimeWarning, match="pip install piqp"):
+    with pytest.warns(RuntimeWarning, match="pip install .piqp"):
         prob = _problem("sqp-rti")
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
