@@ -345,6 +345,7 @@ class _Buffered:
     RTI step the conversions took 0.5 ms of a 0.5 ms linearisation)."""
 
     def __init__(self, f: Any) -> None:
+        self._f = f
         self._buf, self._run = f.buffer()
         self._n_in = [int(f.nnz_in(i)) for i in range(f.n_in())]
         self._out = [np.zeros(int(f.nnz_out(i))) for i in range(f.n_out())]
@@ -360,6 +361,13 @@ class _Buffered:
             self._buf.set_arg(i, a.data)
         self._run()
         return [out.copy() for out in self._out]
+
+    # the buffer is CasADi's (not copyable): a copy or an unpickled one makes its own
+    def __getstate__(self) -> dict[str, Any]:
+        return {"f": self._f}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["f"])  # type: ignore[misc]
 
 
 class _BlockConvexifier:

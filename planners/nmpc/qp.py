@@ -154,6 +154,7 @@ class PiqpQP:
         import piqp  # the caller checked that it imports
 
         self._piqp = piqp
+        self._h_sp, self._a_sp = h_sp, a_sp
         self.n, self.m = int(h_sp.size1()), int(a_sp.size1())
         hr, hc = (np.asarray(v, dtype=int) for v in h_sp.get_triplet())
         self._a_rows, self._a_cols = (np.asarray(v, dtype=int) for v in a_sp.get_triplet())
@@ -162,6 +163,13 @@ class PiqpQP:
         self._p_take = upper[order]
         self._solver: Any = None
         self._eq: np.ndarray | None = None
+
+    # PIQP's solver is not copyable: a copy or an unpickled one sets up its own on its first QP
+    def __getstate__(self) -> dict[str, Any]:
+        return {"h_sp": self._h_sp, "a_sp": self._a_sp}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["h_sp"], state["a_sp"])  # type: ignore[misc]
 
     def _setup_pattern(self, eq: np.ndarray) -> None:
         rows, cols = self._a_rows, self._a_cols

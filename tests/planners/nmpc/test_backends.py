@@ -237,3 +237,24 @@ def test_sqp_rti_evaluates_its_functions_in_place() -> None:
     assert np.isfinite(backend._prep_nz(w, p, lam)[1]).all()
     with pytest.raises(ValueError, match="entries"):
         backend._eval_nz(w[:-1], p)
+
+
+def test_an_sqp_rti_policy_survives_deepcopy() -> None:
+    """The in-place buffers and PIQP's solver are rebuilt in the copy, which then acts as the
+    original does (SB3-style code deep-copies policies)."""
+    import copy
+
+    env = gym.make("RaltperLane-v0")
+    cfg = RaltperConfig(nmpc=NMPCConfig(backend="sqp-rti", rti_hessian="gauss-newton"))
+    policy = RaltperPolicy.from_env(env, cfg)
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        action, _ = policy.predict(obs)
+        obs, *_ = env.step(action)
+    twin = copy.deepcopy(policy)
+    for _ in range(3):
+        a, _ = policy.predict(obs)
+        b, _ = twin.predict(obs)
+        np.testing.assert_allclose(a, b, atol=1e-9)
+        obs, *_ = env.step(a)
+    assert twin._planners[0] is not policy._planners[0]

@@ -135,3 +135,18 @@ def test_without_the_piqp_package_the_casadi_plugin_runs_with_a_warning(
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         make_qp(NMPCConfig(), backend._h_sp, backend._a_sp, prob.stage_structure())
+
+
+def test_a_pickled_piqp_solver_sets_itself_up_again() -> None:
+    import pickle
+
+    prob, qps = _rti_qps(1)
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    direct = PiqpQP(backend._h_sp, backend._a_sp)
+    want = direct.solve(*_qp_args(qps[0]))
+    twin = pickle.loads(pickle.dumps(direct))
+    assert twin._solver is None
+    got = twin.solve(*_qp_args(qps[0]))
+    assert want is not None and got is not None
+    np.testing.assert_allclose(got[0], want[0], atol=1e-9)
