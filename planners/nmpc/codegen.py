@@ -3,8 +3,8 @@
 :func:`compiled_library` writes the C code of some functions (CasADi's ``CodeGenerator``),
 compiles it with the system's C compiler and keeps the ``.so`` in a cache folder, under a
 name that carries a hash of everything that defines it (the caller's key — for the NMPC a
-serialisation of the NLP and the backend settings —, the functions' own serialisation, the
-CasADi version and the compiler flags). A later build of the same problem finds the library
+serialisation of the NLP and the backend settings —, the functions' structure, the CasADi
+version and the compiler flags). A later build of the same problem finds the library
 and loads it without compiling; a changed problem has another hash, so it is compiled anew.
 
 The cache folder is the caller's, else ``$RALTPER_CACHE_DIR``, else ``~/.cache/raltper_gym``
@@ -72,6 +72,14 @@ def _digest(prefix: str, key: str, cc: str) -> str:
     return h.hexdigest()[:20]
 
 
+def _signature(fn: Any) -> str:
+    """What a compiled function is, cheaply: name, sparsity of inputs and outputs, size."""
+    parts = [fn.name(), str(fn.n_instructions()), str(fn.n_nodes())]
+    parts += [fn.sparsity_in(i).serialize() for i in range(fn.n_in())]
+    parts += [fn.sparsity_out(i).serialize() for i in range(fn.n_out())]
+    return "|".join(parts)
+
+
 def compiled_library(
     prefix: str,
     functions: Sequence[Any],
@@ -81,7 +89,8 @@ def compiled_library(
     """The shared library of ``functions`` for ``key``: from the cache, or compiled now.
 
     ``prefix`` names the library (``{prefix}_{hash}.so``), the hash of ``key`` (the NMPC
-    passes a serialisation of its NLP and settings) and of the functions' serialisation.
+    passes a serialisation of its NLP and settings) and of the functions' structure (names,
+    input and output sparsity, number of operations).
     Returns None, with a ``RuntimeWarning``, when no compiler works; the caller then keeps
     its functions.
     """
@@ -95,9 +104,10 @@ def compiled_library(
         )
         return None
     out = cache_dir(folder)
-    # the functions themselves are part of the key, so that a change in what is compiled
-    # (outputs, their sparsity) never loads a library built for the old ones
-    whole = "\n".join([key, *(fn.serialize() for fn in functions)])
+    # the functions' structure is part of the key (names, input and output sparsity, the
+    # number of operations), so that a change in what is compiled from the same NLP (an
+    # output made dense, another Hessian) never loads a library built for the old functions
+    whole = "\n".join([key, *(_signature(fn) for fn in functions)])
     lib = out / f"{prefix}_{_digest(prefix, whole, cc)}.so"
     if lib.is_file():
         return CompiledLibrary(lib, "cached")
