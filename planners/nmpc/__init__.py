@@ -3,7 +3,8 @@
 from planners.nmpc import NMPCConfig, NMPCProblem, EllipseSlot, PolygonSlot, PlanResult
 
 ``NMPCConfig.backend`` picks the solver (:mod:`planners.nmpc.backends`: IPOPT, fatrop,
-SQP-RTI); ``NMPCConfig.codegen`` compiles its functions once (:mod:`planners.nmpc.codegen`).
+SQP-RTI, whose QP solvers are in :mod:`planners.nmpc.qp`); ``NMPCConfig.codegen`` compiles
+its functions once (:mod:`planners.nmpc.codegen`).
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ planner does not know which one runs (README "Solver backends"):
   of :meth:`NMPCProblem.stage_structure`); it takes a primal warm start only;
 * :class:`SqpRtiBackend` — the real-time iteration: linearise at the shifted previous
   solution (:meth:`~SqpRtiBackend.prepare`, before the measurement), solve one QP when the
-  measured state arrives (:meth:`~SqpRtiBackend.feedback`), then check the new iterate: a
+  measured state arrives (:meth:`~SqpRtiBackend.feedback`; the QP solvers are in
+  :mod:`planners.nmpc.qp`), then check the new iterate: a
   failed QP, or a constraint violated by more than ``constr_viol_tol`` at the iterate (g
   evaluated there), after ``rti_max_iter`` iterations, gives ``success=False``, so the
   planner's fallback runs. With ``rti_dual_repair``, before the check, a distance block the
@@ -341,8 +342,8 @@ class FatropBackend(SolverBackend):
 # ---------------------------------------------------------------------------------- SQP-RTI
 class _Buffered:
     """A CasADi function evaluated in place (``Function.buffer``): dense numpy inputs, its
-    outputs' nonzeros written into preallocated arrays, no ``DM`` on the way (on the lane's
-    RTI step the conversions took 0.5 ms of a 0.5 ms linearisation)."""
+    outputs' nonzeros written into preallocated arrays, no ``DM`` on the way (the conversions
+    were almost all of the lane's 0.5–0.6 ms linearisation; the compiled functions take 6 µs)."""
 
     def __init__(self, f: Any) -> None:
         self._f = f
