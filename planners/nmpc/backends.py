@@ -563,15 +563,17 @@ class SqpRtiBackend(SolverBackend):
         prob = self.problem
         w, g = lin["w"], lin["g"]
         step = self.qp.solve(
-            lin["hess"],
-            lin["grad"],
-            lin["jac"],
-            lin["lbg"] - g,
-            prob._ubg - g,
-            prob._lbw - w,
-            prob._ubw - w,
-            lin["lam_g"],
-            lin["lam_x"],
+            qp.QPData(
+                h=lin["hess"],
+                g=lin["grad"],
+                a=lin["jac"],
+                lba=lin["lbg"] - g,
+                uba=prob._ubg - g,
+                lbx=prob._lbw - w,
+                ubx=prob._ubw - w,
+                lam_a0=lin["lam_g"],
+                lam_x0=lin["lam_x"],
+            )
         )
         if step is None:
             return None

@@ -1,6 +1,6 @@
 """The QP solvers behind the SQP-RTI backend (:class:`~planners.nmpc.backends.SqpRtiBackend`).
 
-Each solves the RTI step's QP
+Each solves the RTI step's QP (:class:`QPData`)
 
     min ½ dᵀ H d + gᵀ d   s.t.  lba ≤ A d ≤ uba,  lbx ≤ d ≤ ubx
 
@@ -24,6 +24,7 @@ both, as CasADi's PIQP plugin would make them, so that the two PIQP paths solve 
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import casadi as ca
@@ -32,7 +33,7 @@ import scipy.sparse as sps
 
 from planners.nmpc.config import NMPCConfig
 
-__all__ = ["ConicQP", "PiqpQP", "RtiQP", "make_qp"]
+__all__ = ["ConicQP", "PiqpQP", "QPData", "RtiQP", "make_qp"]
 
 #: PIQP's tolerances for the RTI step: 1e-6, not PIQP's default 1e-8 (≈ 10 % faster); the
 #: duality-gap test keeps PIQP's default (loosening it changes the steps by up to 5e-4)
@@ -41,23 +42,29 @@ PIQP_SETTINGS: dict[str, float] = {"eps_abs": 1e-6, "eps_rel": 1e-7}
 Step = tuple[np.ndarray, np.ndarray, np.ndarray]  # (d, lam_a, lam_x)
 
 
+@dataclass(frozen=True)
+class QPData:
+    """One QP of the RTI: the nonzeros of ``H`` and ``A`` (in their patterns' column-major
+    order), the gradient, the bounds, and the multipliers of the previous iterate (a warm
+    start for the solvers that take one)."""
+
+    h: np.ndarray
+    g: np.ndarray
+    a: np.ndarray
+    lba: np.ndarray
+    uba: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lam_a0: np.ndarray
+    lam_x0: np.ndarray
+
+
 class RtiQP(Protocol):
-    """One QP of the RTI: nonzeros of ``H`` and ``A``, the vectors; ``(d, lam_a, lam_x)``."""
+    """A QP solver of the RTI: :class:`QPData` in, ``(d, lam_a, lam_x)`` or None out."""
 
     name: str
 
-    def solve(
-        self,
-        h: np.ndarray,
-        g: np.ndarray,
-        a: np.ndarray,
-        lba: np.ndarray,
-        uba: np.ndarray,
-        lbx: np.ndarray,
-        ubx: np.ndarray,
-        lam_a0: np.ndarray,
-        lam_x0: np.ndarray,
-    ) -> Step | None: ...
+    def solve(self, qp: QPData) -> Step | None: ...
 
 
 def _bound_free_rows(
@@ -99,29 +106,18 @@ class ConicQP:
         self._a_rows = np.asarray(a_sp.get_triplet()[0], dtype=int)
         self._qp = ca.conic("raltper_rti_qp", plugin, {"h": h_sp, "a": a_sp}, opts)
 
-    def solve(
-        self,
-        h: np.ndarray,
-        g: np.ndarray,
-        a: np.ndarray,
-        lba: np.ndarray,
-        uba: np.ndarray,
-        lbx: np.ndarray,
-        ubx: np.ndarray,
-        lam_a0: np.ndarray,
-        lam_x0: np.ndarray,
-    ) -> Step | None:
-        a, lba, uba = _bound_free_rows(a, lba, uba, self._a_rows)
+    def solve(self, qp: QPData) -> Step | None:
+        a, lba, uba = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
         sol = self._qp(
-            h=ca.DM(self._h_sp, h),
-            g=g,
+            h=ca.DM(self._h_sp, qp.h),
+            g=qp.g,
             a=ca.DM(self._a_sp, a),
             lba=lba,
             uba=uba,
-            lbx=lbx,
-            ubx=ubx,
-            lam_a0=lam_a0,
-            lam_x0=lam_x0,
+            lbx=qp.lbx,
+            ubx=qp.ubx,
+            lam_a0=qp.lam_a0,
+            lam_x0=qp.lam_x0,
         )
         if not self._qp.stats().get("success", False):
             return None
@@ -186,20 +182,10 @@ class PiqpQP:
         self._g_take = on_in[order]
         self._solver = None
 
-    def solve(
-        self,
-        h: np.ndarray,
-        g: np.ndarray,
-        a: np.ndarray,
-        lba: np.ndarray,
-        uba: np.ndarray,
-        lbx: np.ndarray,
-        ubx: np.ndarray,
-        lam_a0: np.ndarray,
-        lam_x0: np.ndarray,
-    ) -> Step | None:
+    def solve(self, qp: QPData) -> Step | None:
         piqp = self._piqp
-        a, lba, uba = _bound_free_rows(a, lba, uba, self._a_rows)
+        a, lba, uba = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
+        h, lbx, ubx = qp.h, qp.lbx, qp.ubx
         eq = lba == uba
         if self._eq is None or not np.array_equal(eq, self._eq):
             self._setup_pattern(eq)
@@ -208,7 +194,7 @@ class PiqpQP:
         A.data[:] = a[self._a_take]
         G.data[:] = a[self._g_take]
         b, h_l, h_u = lba[self._rows_eq], lba[self._rows_in], uba[self._rows_in]
-        g = np.asarray(g, dtype=float).ravel()
+        g = np.asarray(qp.g, dtype=float).ravel()
         if self._solver is None:
             solver = piqp.SparseSolver()
             solver.settings.verbose = False

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import warnings
+from dataclasses import replace
 from typing import Any
 
 import casadi as ca
@@ -12,26 +13,25 @@ import pytest
 
 from planners.nmpc import NMPCConfig, NMPCProblem
 from planners.nmpc.backends import SqpRtiBackend
-from planners.nmpc.qp import ConicQP, PiqpQP, make_qp
+from planners.nmpc.qp import ConicQP, PiqpQP, QPData, make_qp
 from tests.planners.nmpc.test_backends import _cycle, _problem
 
 
-def _rti_qps(n_cycles: int = 4) -> tuple[NMPCProblem, list[dict[str, Any]]]:
+def _rti_qps(n_cycles: int = 4) -> tuple[NMPCProblem, list[QPData]]:
     """The QPs a short sqp-rti closed loop solves (each QP's arguments, as given)."""
     prob = _problem("sqp-rti", rti_hessian="exact")
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
-    seen: list[dict[str, Any]] = []
+    seen: list[QPData] = []
     real = backend.qp
     assert isinstance(real, PiqpQP)  # the default, with the package installed
 
     class Spy:
         name = real.name
 
-        def solve(self, *args: Any) -> Any:
-            keys = ("h", "g", "a", "lba", "uba", "lbx", "ubx", "lam_a0", "lam_x0")
-            seen.append({k: np.array(v, dtype=float) for k, v in zip(keys, args, strict=True)})
-            return real.solve(*args)
+        def solve(self, qp: QPData) -> Any:
+            seen.append(qp)
+            return real.solve(qp)
 
     backend.qp = Spy()
     x = np.zeros(3)
@@ -43,19 +43,14 @@ def _rti_qps(n_cycles: int = 4) -> tuple[NMPCProblem, list[dict[str, Any]]]:
     return prob, seen
 
 
-def _qp_args(q: dict[str, Any]) -> tuple[Any, ...]:
-    keys = ("h", "g", "a", "lba", "uba", "lbx", "ubx", "lam_a0", "lam_x0")
-    return tuple(q[k] for k in keys)
-
-
-def _kkt_residual(prob: NMPCProblem, backend: SqpRtiBackend, q: dict[str, Any], step: Any) -> float:
+def _kkt_residual(prob: NMPCProblem, backend: SqpRtiBackend, q: QPData, step: Any) -> float:
     """‖H d + g + Aᵀ λ_a + λ_x‖∞ (CasADi's sign convention for the multipliers)."""
     d, lam_a, lam_x = step
-    h = np.asarray(ca.DM(backend._h_sp, q["h"]).full())
-    a = np.asarray(ca.DM(backend._a_sp, q["a"]).full())
-    free = np.isneginf(q["lba"]) & np.isposinf(q["uba"])
+    h = np.asarray(ca.DM(backend._h_sp, q.h).full())
+    a = np.asarray(ca.DM(backend._a_sp, q.a).full())
+    free = np.isneginf(q.lba) & np.isposinf(q.uba)
     a[free] = 0.0
-    return float(np.max(np.abs(h @ d + q["g"] + a.T @ lam_a + lam_x)))
+    return float(np.max(np.abs(h @ d + q.g + a.T @ lam_a + lam_x)))
 
 
 def test_piqp_package_and_casadi_plugin_solve_the_same_qps() -> None:
@@ -68,13 +63,15 @@ def test_piqp_package_and_casadi_plugin_solve_the_same_qps() -> None:
     direct = PiqpQP(backend._h_sp, backend._a_sp)
     plugin = ConicQP(prob.config.replace(qp_solver="piqp-casadi"), backend._h_sp, backend._a_sp)
     assert plugin.name == "piqp-casadi"
+    solvers = set()
     for q in qps:
-        mine, theirs = direct.solve(*_qp_args(q)), plugin.solve(*_qp_args(q))
+        mine, theirs = direct.solve(q), plugin.solve(q)
         assert mine is not None and theirs is not None
         for got, want in zip(mine, theirs, strict=True):
             np.testing.assert_allclose(got, want, atol=1e-7, rtol=1e-7)
         assert _kkt_residual(prob, backend, q, mine) < 1e-5
-    assert direct._solver is not None  # set up once: every later QP was an update
+        solvers.add(id(direct._solver))
+    assert len(solvers) == 1  # set up once: every later QP was an update
 
 
 def test_piqp_sets_up_anew_when_the_equality_rows_change() -> None:
@@ -84,18 +81,18 @@ def test_piqp_sets_up_anew_when_the_equality_rows_change() -> None:
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
     direct = PiqpQP(backend._h_sp, backend._a_sp)
-    q = dict(qps[0])
-    first = direct.solve(*_qp_args(q))
+    q = qps[0]
+    first = direct.solve(q)
     assert first is not None
     solver = direct._solver
-    a = np.asarray(ca.DM(backend._a_sp, q["a"]).full())
+    a = np.asarray(ca.DM(backend._a_sp, q.a).full())
     # an inequality row held at the value the first step gives it: still feasible
-    rows = np.flatnonzero((q["lba"] < q["uba"]) & np.isfinite(q["lba"]))
-    row = int(rows[np.argmin(a[rows] @ first[0] - q["lba"][rows])])
-    lba, uba = q["lba"].copy(), q["uba"].copy()
+    rows = np.flatnonzero((q.lba < q.uba) & np.isfinite(q.lba))
+    row = int(rows[np.argmin(a[rows] @ first[0] - q.lba[rows])])
+    lba, uba = q.lba.copy(), q.uba.copy()
     lba[row] = uba[row] = float(a[row] @ first[0]) + 0.01
-    q.update(lba=lba, uba=uba)
-    step = direct.solve(*_qp_args(q))
+    q = replace(q, lba=lba, uba=uba)
+    step = direct.solve(q)
     assert step is not None and direct._solver is not solver
     assert a[row] @ step[0] == pytest.approx(lba[row], abs=1e-6)
     assert step[1][row] != 0.0  # the new equality carries a multiplier
@@ -111,7 +108,7 @@ def test_casadi_qp_plugins_agree_with_piqp(name: str) -> None:
     assert isinstance(other, ConicQP) and other.name == name
     direct = PiqpQP(backend._h_sp, backend._a_sp)
     for q in qps[:2]:
-        want, got = direct.solve(*_qp_args(q)), other.solve(*_qp_args(q))
+        want, got = direct.solve(q), other.solve(q)
         assert want is not None and got is not None
         np.testing.assert_allclose(got[0], want[0], atol=1e-3)
 
@@ -144,9 +141,9 @@ def test_a_pickled_piqp_solver_sets_itself_up_again() -> None:
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
     direct = PiqpQP(backend._h_sp, backend._a_sp)
-    want = direct.solve(*_qp_args(qps[0]))
+    want = direct.solve(qps[0])
     twin = pickle.loads(pickle.dumps(direct))
     assert twin._solver is None
-    got = twin.solve(*_qp_args(qps[0]))
+    got = twin.solve(qps[0])
     assert want is not None and got is not None
     np.testing.assert_allclose(got[0], want[0], atol=1e-9)
