@@ -346,7 +346,7 @@ class _Buffered:
     were almost all of the lane's 0.5–0.6 ms linearisation; the compiled functions take 6 µs)."""
 
     def __init__(self, f: Any) -> None:
-        self._f = f
+        self.function = f  #: the CasADi function itself
         self._buf, self._run = f.buffer()
         self._n_in = [int(f.nnz_in(i)) for i in range(f.n_in())]
         self._out = [np.zeros(int(f.nnz_out(i))) for i in range(f.n_out())]
@@ -365,7 +365,7 @@ class _Buffered:
 
     # the buffer is CasADi's (not copyable): a copy or an unpickled one makes its own
     def __getstate__(self) -> dict[str, Any]:
-        return {"f": self._f}
+        return {"f": self.function}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["f"])  # type: ignore[misc]
@@ -457,8 +457,7 @@ class SqpRtiBackend(SolverBackend):
                 prep = ca.external("rti_prep", str(lib.path))
                 evaluate = ca.external("rti_eval", str(lib.path))
                 self.codegen_status = lib.how
-        self._prep, self._eval = prep, evaluate
-        self._prep_nz, self._eval_nz = _Buffered(prep), _Buffered(evaluate)
+        self._prep, self._eval = _Buffered(prep), _Buffered(evaluate)
         self._convexify = (
             _BlockConvexifier(self._h_sp, 1e-6) if cfg.rti_hessian == "exact" else None
         )
@@ -496,7 +495,7 @@ class SqpRtiBackend(SolverBackend):
     def _linearise(
         self, p: np.ndarray, lbg: np.ndarray, w: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray
     ) -> dict[str, Any]:
-        grad, g, jac, hess = self._prep_nz(w, p, lam_g)
+        grad, g, jac, hess = self._prep(w, p, lam_g)
         if self._convexify is not None:
             hess = self._convexify(hess)
         return {
@@ -536,7 +535,7 @@ class SqpRtiBackend(SolverBackend):
                 status, ok = "rti_qp_failed", False
                 break
             w, lam_g, lam_x = step
-            f, g = self._eval_nz(w, p)
+            f, g = self._eval(w, p)
             cost = float(f[0])
             if cfg.rti_dual_repair:
                 w, g = self._repair_duals(w, p, g, lin["lbg"])
@@ -607,7 +606,7 @@ class SqpRtiBackend(SolverBackend):
         new = w
         for block in bad:
             new = prob.geometric_duals(new, p, block)
-        g_new = self._eval_nz(new, p)[1]
+        g_new = self._eval(new, p)[1]
         viol_new = self._row_violation(g_new, lbg)
         for block in bad:
             rows = block.rows

@@ -80,11 +80,11 @@ def _bound_free_rows(
 
 
 class ConicQP:
-    """A CasADi ``conic`` plugin (``piqp`` as ``"piqp-casadi"``, ``hpipm``, ``osqp``)."""
+    """A CasADi ``conic`` plugin: ``"piqp"`` (named ``"piqp-casadi"`` here), ``"hpipm"``
+    (``stages``: the problem's :class:`~planners.nmpc.problem.StageStructure`) or ``"osqp"``."""
 
-    def __init__(self, config: NMPCConfig, h_sp: Any, a_sp: Any, stages: Any = None) -> None:
-        plugin = "piqp" if config.qp_solver in ("piqp", "piqp-casadi") else config.qp_solver
-        self.name: str = plugin if plugin != "piqp" else "piqp-casadi"
+    def __init__(self, plugin: str, h_sp: Any, a_sp: Any, stages: Any = None) -> None:
+        self.name: str = "piqp-casadi" if plugin == "piqp" else plugin
         opts: dict[str, Any] = {"print_time": False, "error_on_fail": False}
         if plugin == "piqp":
             opts["piqp"] = dict(PIQP_SETTINGS)
@@ -233,6 +233,7 @@ def make_qp(config: NMPCConfig, h_sp: Any, a_sp: Any, stages: Any) -> RtiQP:
                     RuntimeWarning,
                     stacklevel=3,
                 )
-            return ConicQP(config.replace(qp_solver="piqp-casadi"), h_sp, a_sp, stages)
+            return ConicQP("piqp", h_sp, a_sp, stages)
         return PiqpQP(h_sp, a_sp)
-    return ConicQP(config, h_sp, a_sp, stages)
+    plugin = "piqp" if config.qp_solver == "piqp-casadi" else config.qp_solver
+    return ConicQP(plugin, h_sp, a_sp, stages)

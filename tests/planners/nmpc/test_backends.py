@@ -160,7 +160,7 @@ def test_sqp_rti_rejects_an_iterate_that_violates_the_constraints() -> None:
         bent[prob.w_slice(f"x{k}")[2]] += 0.1 * k
     res = prob.solve(p, lbg, bent, lam_g0, lam_x0)
     assert not res.success and res.status == "rti_constraints_violated"
-    g = np.asarray(prob.backend._eval(res.w, p)[1]).ravel()  # type: ignore[attr-defined]
+    g = prob.backend._eval(res.w, p)[1]  # type: ignore[attr-defined]
     worst = max(np.max(lbg - g), np.max(g - prob._ubg))
     assert worst > prob.config.constr_viol_tol
     # with a budget of further iterations the same start converges
@@ -224,19 +224,19 @@ def test_sqp_rti_evaluates_its_functions_in_place() -> None:
     rng = np.random.default_rng(3)
     p, _, w0, _, _ = _cycle(prob, np.zeros(3))
     w, lam = w0 + 0.1 * rng.standard_normal(prob.n_w), rng.standard_normal(prob.n_g)
-    want = backend._prep(w, p, lam)
-    got = backend._prep_nz(w, p, lam)
+    want = backend._prep.function(w, p, lam)
+    got = backend._prep(w, p, lam)
     for g, dm in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, np.asarray(dm.nonzeros()))
     assert got[0].size == prob.n_w and got[1].size == prob.n_g  # dense gradient and g
-    f, g = backend._eval_nz(w, p)
-    f_dm, g_dm = backend._eval(w, p)
+    f, g = backend._eval(w, p)
+    f_dm, g_dm = backend._eval.function(w, p)
     assert f[0] == float(f_dm)
     np.testing.assert_array_equal(g, np.asarray(g_dm).ravel())
     got[1][:] = np.nan  # copies: the next evaluation does not see the caller's changes
-    assert np.isfinite(backend._prep_nz(w, p, lam)[1]).all()
+    assert np.isfinite(backend._prep(w, p, lam)[1]).all()
     with pytest.raises(ValueError, match="entries"):
-        backend._eval_nz(w[:-1], p)
+        backend._eval(w[:-1], p)
 
 
 def test_an_sqp_rti_policy_survives_deepcopy() -> None:

@@ -61,7 +61,7 @@ def test_piqp_package_and_casadi_plugin_solve_the_same_qps() -> None:
     assert isinstance(backend, SqpRtiBackend)
     assert len(qps) >= 4
     direct = PiqpQP(backend._h_sp, backend._a_sp)
-    plugin = ConicQP(prob.config.replace(qp_solver="piqp-casadi"), backend._h_sp, backend._a_sp)
+    plugin = ConicQP("piqp", backend._h_sp, backend._a_sp)
     assert plugin.name == "piqp-casadi"
     solvers = set()
     for q in qps:
