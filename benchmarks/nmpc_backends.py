@@ -1,6 +1,7 @@
 """Solver backends side by side: replayed IPOPT cycles, closed-loop outcomes, scaling.
 
     python benchmarks/nmpc_backends.py [--lane-seeds 20] [--highway-steps 150] [--quick]
+        [--skip replay closed scaling qp]
 
 1. **Replay.** Closed loops of RALTPER with IPOPT (the default backend) on RaltperLane-v0
    (N = 30), the paper's open area (N = 30) and RaltperHighway-v0 (K = 5, its preset) record
@@ -20,6 +21,11 @@
    ellipse, static obstacle and the drivable area, with :func:`raltper_gym.geometry.distance`).
 3. **Scaling.** N ∈ {10, 20, 40, 80} × walkers ∈ {1, 4, 8} in a 6 m corridor: 15 steps of
    each backend's own closed loop; median wall ms, success rate.
+4. **QP solvers.** The QPs the fastest setting (sqp-rti gauss-newton + codegen) solves while
+   it replays the recorded cycles of part 1, each solved again by every QP solver sqp-rti
+   offers (:mod:`planners.nmpc.qp`: PIQP's package set up once and updated, CasADi's PIQP,
+   HPIPM with the OCP structure, OSQP), interleaved QP by QP in a rotating order: ms a QP
+   (median / p90 / max), failures, and max |Δd| against the package's step of the same QP.
 
 Markdown tables on stdout (the load average of the machine in the header).
 """
@@ -41,6 +47,8 @@ import numpy as np
 import raltper_gym  # noqa: F401  (registers the env ids)
 from planners import RaltperConfig, RaltperPolicy, make_policy
 from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PlanResult
+from planners.nmpc.backends import SqpRtiBackend
+from planners.nmpc.qp import ConicQP, PiqpQP, QPData, RtiQP
 from raltper_gym.dynamics import DifferentialDrive
 from raltper_gym.geometry import Disk, Ellipse, Polygon, distance
 
@@ -140,6 +148,33 @@ def record(
     return Recording(problems[0], cycles)
 
 
+def _inputs(
+    prob: NMPCProblem, base: NMPCProblem, cyc: Cycle
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """A recorded cycle's ``lbg``, warm start and multipliers (:meth:`NMPCProblem.solve`'s
+    arguments after ``p``), translated to ``prob``."""
+    w0 = prob.translate(base, cyc.w0, "w")
+    lbg = prob.translate(base, cyc.lbg, "lbg")
+    if cyc.lam_g0 is None or cyc.lam_x0 is None:
+        return lbg, w0, None, None
+    return (
+        lbg,
+        w0,
+        prob.translate(base, cyc.lam_g0, "lam_g"),
+        prob.translate(base, cyc.lam_x0, "lam_x"),
+    )
+
+
+def recording_case(env_id: str) -> tuple[gym.Env[Any, Any], Callable[[], Any]]:
+    """The env of a replayed case and the policy recorded on it: RALTPER's defaults, the
+    highway with K = 5 cars and its preset."""
+    if "Highway" in env_id:
+        env = gym.make(env_id, config={"obstacles_count": 5})
+        return env, lambda: make_policy("raltper", env)
+    env = gym.make(env_id)
+    return env, lambda: RaltperPolicy.from_env(env)
+
+
 def replay(
     rec: Recording, variants: Sequence[tuple[str, dict[str, Any]]]
 ) -> dict[str, dict[str, Any]]:
@@ -167,12 +202,7 @@ def replay(
         order = names[i % len(names) :] + names[: i % len(names)]
         for name in order:
             prob = probs[name]
-            w0 = prob.translate(base, cyc.w0, "w")
-            lbg = prob.translate(base, cyc.lbg, "lbg")
-            lam_g = lam_x = None
-            if cyc.lam_g0 is not None and cyc.lam_x0 is not None:
-                lam_g = prob.translate(base, cyc.lam_g0, "lam_g")
-                lam_x = prob.translate(base, cyc.lam_x0, "lam_x")
+            lbg, w0, lam_g, lam_x = _inputs(prob, base, cyc)
             t0 = time.thread_time()
             res = prob.solve(cyc.p, lbg, w0, lam_g, lam_x)
             cpu = 1e3 * (time.thread_time() - t0)
@@ -355,6 +385,82 @@ def scaling(
     return rows
 
 
+# --------------------------------------------------------------------------- 4. QP solvers
+#: the setting whose QPs part 4 records (the fastest of part 1)
+QP_SOURCE: dict[str, Any] = {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "codegen": True}
+
+
+def record_qps(rec: Recording) -> tuple[SqpRtiBackend, list[QPData]]:
+    """The QPs the :data:`QP_SOURCE` setting solves while it replays ``rec``'s cycles, and
+    its backend (the QPs' sparsity and stage structure)."""
+    base = rec.problem
+    prob = NMPCProblem(base.model, base.footprint, base.config.replace(**QP_SOURCE))
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    real, seen = backend.qp, []
+
+    class Spy:
+        name = real.name
+
+        def solve(self, qp: QPData) -> Any:
+            seen.append(qp)
+            return real.solve(qp)
+
+    backend.qp = Spy()
+    try:
+        for cyc in rec.cycles:
+            prob.solve(cyc.p, *_inputs(prob, base, cyc))
+    finally:
+        backend.qp = real
+    return backend, seen
+
+
+def qp_solvers(backend: SqpRtiBackend, qps: Sequence[QPData]) -> dict[str, dict[str, Any]]:
+    """Every QP on every QP solver (fresh ones), interleaved in a rotating order: wall ms a
+    QP, failures, and each step's max |Δd| against PIQP's package on the same QP."""
+    h_sp, a_sp = backend._h_sp, backend._a_sp
+    stages = backend.problem.stage_structure()
+    solvers: list[RtiQP] = [
+        PiqpQP(h_sp, a_sp),
+        ConicQP("piqp", h_sp, a_sp),
+        ConicQP("hpipm", h_sp, a_sp, stages),
+        ConicQP("osqp", h_sp, a_sp),
+    ]
+    out: dict[str, dict[str, Any]] = {s.name: {"ms": [], "failed": 0, "dd": []} for s in solvers}
+    for i, qp in enumerate(qps):
+        steps: dict[str, np.ndarray] = {}
+        for solver in solvers[i % len(solvers) :] + solvers[: i % len(solvers)]:
+            t0 = time.perf_counter()
+            step = solver.solve(qp)
+            out[solver.name]["ms"].append(1e3 * (time.perf_counter() - t0))
+            if step is None:
+                out[solver.name]["failed"] += 1
+            else:
+                steps[solver.name] = step[0]
+        ref = steps.get(solvers[0].name)
+        for name, d in steps.items():
+            if ref is not None and name != solvers[0].name:
+                out[name]["dd"].append(float(np.max(np.abs(d - ref))))
+    return out
+
+
+def qp_table(title: str, stats: dict[str, dict[str, Any]]) -> list[str]:
+    n = len(next(iter(stats.values()))["ms"])
+    lines = [
+        f"#### QP solvers, {title}: the {n} QPs of one replay of sqp-rti gauss-newton + codegen",
+        "",
+        "| QP solver | median ms | p90 ms | max ms | failed | max abs Δd vs piqp |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for name, o in stats.items():
+        dd = f"{max(o['dd']):.1e}" if o["dd"] else "–"
+        lines.append(
+            f"| {name} | {np.median(o['ms']):.2f} | {_pct(o['ms'], 90):.2f} | "
+            f"{max(o['ms']):.2f} | {o['failed']} | {dd} |"
+        )
+    return [*lines, ""]
+
+
 def main(argv: list[str] | None = None) -> str:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--lane-seeds", type=int, default=20)
@@ -363,7 +469,7 @@ def main(argv: list[str] | None = None) -> str:
     )
     ap.add_argument("--highway-steps", type=int, default=150)
     ap.add_argument("--quick", action="store_true", help="fewer seeds, a smaller scaling table")
-    ap.add_argument("--skip", nargs="*", default=(), help="parts to skip: replay closed scaling")
+    ap.add_argument("--skip", nargs="*", default=(), help="parts to skip: replay closed scaling qp")
     args = ap.parse_args(argv)
     if args.quick:
         args.lane_seeds, args.replay_seeds, args.highway_steps = 3, 1, 60
@@ -379,47 +485,23 @@ def main(argv: list[str] | None = None) -> str:
         lines.extend(new)
         print("\n".join(new), flush=True)
 
-    if "replay" not in args.skip:
-        cases: list[
-            tuple[str, str, Sequence[int], Callable[[gym.Env[Any, Any]], Callable[[], Any]], int]
-        ] = [
-            (
-                "lane",
-                "RaltperLane-v0",
-                range(args.replay_seeds),
-                lambda e: lambda: RaltperPolicy.from_env(e),
-                400,
-            ),
-            (
-                "open area",
-                "RaltperOpenArea-v0",
-                range(1),
-                lambda e: lambda: RaltperPolicy.from_env(e),
-                400,
-            ),
+    if "replay" not in args.skip or "qp" not in args.skip:
+        cases: list[tuple[str, str, Sequence[int], int]] = [
+            ("lane", "RaltperLane-v0", range(args.replay_seeds), 400),
+            ("open area", "RaltperOpenArea-v0", range(1), 400),
         ]
         try:
             import highway_env  # noqa: F401
 
-            cases.append(
-                (
-                    "highway K=5",
-                    "RaltperHighway-v0",
-                    range(1),
-                    lambda e: lambda: make_policy("raltper", e),
-                    args.highway_steps,
-                )
-            )
+            cases.append(("highway K=5", "RaltperHighway-v0", range(1), args.highway_steps))
         except ImportError:
             emit(["(highway-env not installed: no highway replay)", ""])
-        for label, env_id, seeds, factory, steps in cases:
-            env = (
-                gym.make(env_id, config={"obstacles_count": 5})
-                if "Highway" in env_id
-                else gym.make(env_id)
-            )
-            rec = record(env, factory(env), seeds, steps)
-            emit(replay_table(label, replay(rec, VARIANTS + REPLAY_ONLY), TARGETS[label]))
+        for label, env_id, seeds, steps in cases:
+            rec = record(*recording_case(env_id), seeds, steps)
+            if "replay" not in args.skip:
+                emit(replay_table(label, replay(rec, VARIANTS + REPLAY_ONLY), TARGETS[label]))
+            if "qp" not in args.skip:
+                emit(qp_table(label, qp_solvers(*record_qps(rec))))
 
     if "closed" not in args.skip:
         emit(
