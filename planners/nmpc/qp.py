@@ -39,6 +39,12 @@ __all__ = ["ConicQP", "PiqpQP", "QPData", "RtiQP", "make_qp"]
 #: duality-gap test keeps PIQP's default (loosening it changes the steps by up to 5e-4)
 PIQP_SETTINGS: dict[str, float] = {"eps_abs": 1e-6, "eps_rel": 1e-7}
 
+#: CasADi's HPIPM interface does not converge with infinite bounds (the highway's RTI QPs: 31
+#: of 40 stopped at its iteration limit or its minimum step; so do bounds of ±1e8), so they
+#: become ±HPIPM_BOUND for it (then 60 of 60 QPs of each env converged, their steps PIQP's
+#: to 1.2e-4); a step or a row value beyond HPIPM_BOUND / 2 is reported as failed
+HPIPM_BOUND = 1e4
+
 Step = tuple[np.ndarray, np.ndarray, np.ndarray]  # (d, lam_a, lam_x)
 
 
@@ -81,7 +87,8 @@ def _bound_free_rows(
 
 class ConicQP:
     """A CasADi ``conic`` plugin: ``"piqp"`` (named ``"piqp-casadi"`` here), ``"hpipm"``
-    (``stages``: the problem's :class:`~planners.nmpc.problem.StageStructure`) or ``"osqp"``."""
+    (``stages``: the problem's :class:`~planners.nmpc.problem.StageStructure`; infinite
+    bounds become ±:data:`HPIPM_BOUND`) or ``"osqp"``."""
 
     def __init__(self, plugin: str, h_sp: Any, a_sp: Any, stages: Any = None) -> None:
         self.name: str = "piqp-casadi" if plugin == "piqp" else plugin
@@ -103,25 +110,34 @@ class ConicQP:
         else:  # osqp
             opts["osqp"] = {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True}
         self._h_sp, self._a_sp = h_sp, a_sp
-        self._a_rows = np.asarray(a_sp.get_triplet()[0], dtype=int)
+        self._a_rows, self._a_cols = (np.asarray(v, dtype=int) for v in a_sp.get_triplet())
+        self._bound = HPIPM_BOUND if plugin == "hpipm" else None
         self._qp = ca.conic("raltper_rti_qp", plugin, {"h": h_sp, "a": a_sp}, opts)
 
     def solve(self, qp: QPData) -> Step | None:
         a, lba, uba = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
+        lbx, ubx = qp.lbx, qp.ubx
+        big = self._bound
+        if big is not None:
+            lba, uba, lbx, ubx = (np.clip(v, -big, big) for v in (lba, uba, lbx, ubx))
         sol = self._qp(
             h=ca.DM(self._h_sp, qp.h),
             g=qp.g,
             a=ca.DM(self._a_sp, a),
             lba=lba,
             uba=uba,
-            lbx=qp.lbx,
-            ubx=qp.ubx,
+            lbx=lbx,
+            ubx=ubx,
             lam_a0=qp.lam_a0,
             lam_x0=qp.lam_x0,
         )
         if not self._qp.stats().get("success", False):
             return None
         d = np.asarray(sol["x"]).ravel()
+        if big is not None:
+            ad = np.bincount(self._a_rows, weights=a * d[self._a_cols], minlength=len(lba))
+            if max(np.max(np.abs(d), initial=0.0), np.max(np.abs(ad), initial=0.0)) > big / 2:
+                return None  # the step reached for a bound that is not there
         return d, np.asarray(sol["lam_a"]).ravel(), np.asarray(sol["lam_x"]).ravel()
 
 

@@ -113,6 +113,47 @@ def test_casadi_qp_plugins_agree_with_piqp(name: str) -> None:
         np.testing.assert_allclose(got[0], want[0], atol=1e-3)
 
 
+def test_casadi_hpipm_gets_finite_bounds_and_fails_a_step_that_reaches_one() -> None:
+    """CasADi's HPIPM does not converge with infinite bounds: they reach it as ±HPIPM_BOUND,
+    and a step that goes beyond half of that (a bound that is not there) is a failure."""
+    from planners.nmpc import qp as qp_module
+
+    prob, qps = _rti_qps(1)
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    hpipm = ConicQP("hpipm", backend._h_sp, backend._a_sp, prob.stage_structure())
+    q = qps[0]
+    assert np.isinf(q.ubx).any() and np.isinf(q.uba).any()  # the QPs have one-sided bounds
+    want = PiqpQP(backend._h_sp, backend._a_sp).solve(q)
+    real, seen = hpipm._qp, []
+
+    class Fake:
+        def __init__(self, x: np.ndarray) -> None:
+            self.x = x
+
+        def __call__(self, **kw: Any) -> dict[str, Any]:
+            seen.append(kw)
+            out = real(**kw)
+            return {**out, "x": ca.DM(self.x)}
+
+        def stats(self) -> dict[str, Any]:
+            return real.stats()
+
+    assert want is not None
+    hpipm._qp = Fake(want[0])  # type: ignore[assignment]
+    got = hpipm.solve(q)
+    assert got is not None
+    np.testing.assert_array_equal(got[0], want[0])
+    for key in ("lba", "uba", "lbx", "ubx"):
+        bound = np.asarray(seen[-1][key], dtype=float)
+        assert np.all(np.abs(bound) <= qp_module.HPIPM_BOUND), key
+    free = np.flatnonzero(np.isposinf(q.ubx))[0]
+    far = want[0].copy()
+    far[free] = 0.6 * qp_module.HPIPM_BOUND
+    hpipm._qp = Fake(far)  # type: ignore[assignment]
+    assert hpipm.solve(q) is None
+
+
 def test_without_the_piqp_package_the_casadi_plugin_runs_with_a_warning(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
