@@ -13,8 +13,9 @@
    and max |Δu₀| against IPOPT's plan of the same cycle; "p99 warm" leaves out each
    episode's first, cold cycle (no multipliers: sqp-rti solves it with IPOPT). sqp-rti also
    reports its preparation and feedback medians; "dual repair" is gauss-newton with
-   ``rti_dual_repair=True``, and "piqp-casadi" the fastest setting with CasADi's PIQP
-   plugin instead of PIQP's own package, for the comparisons in the same run.
+   ``rti_dual_repair=True``; "qp_screen None" is the fastest setting with every inequality
+   row in its QPs, "piqp-casadi" with CasADi's PIQP plugin instead of PIQP's own package
+   (every row too), for the comparisons in the same run.
 2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
    area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
    check of every executed plan (the footprint at each planned pose against each risk
@@ -23,9 +24,10 @@
    each backend's own closed loop; median wall ms, success rate.
 4. **QP solvers.** The QPs the fastest setting (sqp-rti gauss-newton + codegen) solves while
    it replays the recorded cycles of part 1, each solved again by every QP solver sqp-rti
-   offers (:mod:`planners.nmpc.qp`: PIQP's package set up once and updated, CasADi's PIQP,
-   HPIPM with the OCP structure, OSQP), interleaved QP by QP in a rotating order: ms a QP
-   (median / p90 / max), failures, and max |Δd| against the package's step of the same QP.
+   offers (:mod:`planners.nmpc.qp`: PIQP's package set up once and updated, with every row
+   and with the default ``qp_screen``, CasADi's PIQP, HPIPM with the OCP structure, OSQP),
+   interleaved QP by QP in a rotating order: ms a QP (median / p90 / max), failures, and max
+   |Δd| against the package's step with every row on the same QP.
 
 Markdown tables on stdout (the load average of the machine in the header).
 """
@@ -70,9 +72,19 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
         {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "rti_dual_repair": True},
     ),
 )
-#: replayed only, for the comparison in the same run: the fastest setting with CasADi's PIQP
-#: plugin (the same QP steps, set up on every call) instead of PIQP's own package
+#: replayed only, for the comparisons in the same run: the fastest setting with every row in
+#: its QPs (no screening), and with CasADi's PIQP plugin (the same QP steps, every row, set up
+#: on every call) instead of PIQP's own package
 REPLAY_ONLY: tuple[tuple[str, dict[str, Any]], ...] = (
+    (
+        "sqp-rti gauss-newton+codegen, qp_screen None",
+        {
+            "backend": "sqp-rti",
+            "rti_hessian": "gauss-newton",
+            "codegen": True,
+            "qp_screen": None,
+        },
+    ),
     (
         "sqp-rti gauss-newton+codegen, piqp-casadi",
         {
@@ -422,6 +434,7 @@ def qp_solvers(backend: SqpRtiBackend, qps: Sequence[QPData]) -> dict[str, dict[
     stages = backend.problem.stage_structure()
     solvers: list[RtiQP] = [
         PiqpQP(h_sp, a_sp),
+        PiqpQP(h_sp, a_sp, NMPCConfig().qp_screen),
         ConicQP("piqp", h_sp, a_sp),
         ConicQP("hpipm", h_sp, a_sp, stages),
         ConicQP("osqp", h_sp, a_sp),

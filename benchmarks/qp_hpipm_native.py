@@ -172,7 +172,7 @@ def compare(
     """PIQP's package and HPIPM in each mode on every QP, interleaved in a rotating order."""
     hpipm = [HpipmOCP(hp, backend, mode, qps[0]) for mode in modes]
     hpipm[0].check_structure(qps[0])
-    piqp = PiqpQP(backend._h_sp, backend._a_sp)
+    piqp = PiqpQP(backend._h_sp, backend._a_sp)  # every row: the same QP as HPIPM's
     names = [piqp.name, *(s.name for s in hpipm)]
     out: dict[str, dict[str, Any]] = {n: {"ms": [], "failed": 0, "dd": []} for n in names}
     for i, q in enumerate(qps):

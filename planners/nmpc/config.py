@@ -106,6 +106,12 @@ class NMPCConfig(LayeredConfig):
     #: folder of the codegen cache; None: ``$RALTPER_CACHE_DIR``, else ``~/.cache/raltper_gym``
     codegen_dir: str | None = None
     qp_solver: QpSolver = "piqp"  #: *build* sqp-rti's QP solver (measured: README)
+    #: *build* ``qp_solver="piqp"``: leave out of each QP the inequality rows whose bounds are
+    #: farther than this (in the rows' own units: m for the distance and drivable-area rows)
+    #: from the linearisation point, check the step against them and solve again with any it
+    #: violates — the same step to PIQP's tolerance, a smaller QP (planners.nmpc.qp.PiqpQP;
+    #: measured: README "Solver backends"); None: every row
+    qp_screen: float | None = 0.3
     #: *build* sqp-rti's Hessian: "gauss-newton" (the cost's, constraint curvature ignored)
     #: or "exact" (the Lagrangian's at the shifted multipliers, eigenvalues clipped per block)
     rti_hessian: Literal["gauss-newton", "exact"] = "exact"
@@ -149,6 +155,11 @@ class NMPCConfig(LayeredConfig):
             raise ValueError(
                 f"unknown sqp-rti qp_solver {self.qp_solver!r}; valid: {', '.join(QP_SOLVERS)}"
             )
+        if self.qp_screen is not None:
+            if isinstance(self.qp_screen, bool) or not isinstance(self.qp_screen, int | float):
+                raise TypeError(f"qp_screen must be a number or None, got {self.qp_screen!r}")
+            if not self.qp_screen > 0:
+                raise ValueError(f"qp_screen must be > 0 or None, got {self.qp_screen!r}")
         if self.rti_hessian not in ("gauss-newton", "exact"):
             raise ValueError(
                 f"rti_hessian must be 'gauss-newton' or 'exact', got {self.rti_hessian!r}"

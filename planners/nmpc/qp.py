@@ -158,15 +158,26 @@ class PiqpQP:
     back as ``lam_a = y`` on the equality rows, ``z_u − z_l`` on the others and
     ``lam_x = z_bu − z_bl``. A change in which rows are equalities sets the solver up anew.
     PIQP is an interior point method: it takes no multiplier warm start.
+
+    ``screen`` (a distance in the rows' units; None: off) leaves out of the QP the
+    inequality rows whose bounds are farther than ``screen`` from the linearisation point
+    (``d = 0``), and checks the step against them: where it violates one (by more than
+    PIQP's ``eps_abs``) the QP is solved again with the violated rows in. A step that meets
+    the rows left out minimises the whole QP too (a convex QP: a minimiser of a relaxation
+    that is feasible for the whole problem is one of its minimisers), with zero multipliers
+    on them (docs/math.md 6). The rows left out stay out, and the solver is only updated,
+    while every one of them stays at least ``screen / 2`` away; otherwise the set is chosen
+    anew (a new setup).
     """
 
-    name = "piqp"
-
-    def __init__(self, h_sp: Any, a_sp: Any) -> None:
+    def __init__(self, h_sp: Any, a_sp: Any, screen: float | None = None) -> None:
         import piqp  # the caller checked that it imports
 
+        if screen is not None and not screen > 0:
+            raise ValueError(f"screen must be > 0 or None, got {screen}")
+        self.name = "piqp" if screen is None else f"piqp, screen {screen:g}"
         self._piqp = piqp
-        self._h_sp, self._a_sp = h_sp, a_sp
+        self._h_sp, self._a_sp, self.screen = h_sp, a_sp, screen
         self.n, self.m = int(h_sp.size1()), int(a_sp.size1())
         hr, hc = (np.asarray(v, dtype=int) for v in h_sp.get_triplet())
         self._a_rows, self._a_cols = (np.asarray(v, dtype=int) for v in a_sp.get_triplet())
@@ -175,42 +186,88 @@ class PiqpQP:
         self._p_take = upper[order]
         self._solver: Any = None
         self._eq: np.ndarray | None = None
+        self._kept: np.ndarray | None = None  #: the inequality rows in the QP (screening)
+        #: QPs solved, solver set-ups, and re-solves with violated rows added (screening)
+        self.counts = {"qps": 0, "setups": 0, "resolves": 0}
 
     # PIQP's solver is not copyable: a copy or an unpickled one sets up its own on its first QP
     def __getstate__(self) -> dict[str, Any]:
-        return {"h_sp": self._h_sp, "a_sp": self._a_sp}
+        return {"h_sp": self._h_sp, "a_sp": self._a_sp, "screen": self.screen}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(state["h_sp"], state["a_sp"])  # type: ignore[misc]
+        self.__init__(state["h_sp"], state["a_sp"], state.get("screen"))  # type: ignore[misc]
 
-    def _setup_pattern(self, eq: np.ndarray) -> None:
+    def _setup_pattern(self, eq: np.ndarray, kept: np.ndarray) -> None:
+        """The equality rows ``eq`` as PIQP's ``A``, the inequality rows ``kept`` as ``G``."""
         rows, cols = self._a_rows, self._a_cols
-        self._eq = eq
-        self._rows_eq, self._rows_in = np.flatnonzero(eq), np.flatnonzero(~eq)
+        self._eq, self._kept = eq, kept
+        self._rows_eq, self._rows_in = np.flatnonzero(eq), np.flatnonzero(kept)
         index = np.empty(self.m, dtype=int)
         index[self._rows_eq] = np.arange(len(self._rows_eq))
         index[self._rows_in] = np.arange(len(self._rows_in))
         on_eq = np.flatnonzero(eq[rows])
-        on_in = np.flatnonzero(~eq[rows])
+        on_in = np.flatnonzero(kept[rows])
         self._A, order = _csc(index[rows[on_eq]], cols[on_eq], (len(self._rows_eq), self.n))
         self._a_take = on_eq[order]
         self._G, order = _csc(index[rows[on_in]], cols[on_in], (len(self._rows_in), self.n))
         self._g_take = on_in[order]
         self._solver = None
 
+    def _rows_to_keep(self, qp: QPData, eq: np.ndarray) -> np.ndarray:
+        """The inequality rows of this QP: all of them, or (screening) the previous set while
+        every row outside it stays ``screen / 2`` from its bounds, else those within
+        ``screen`` of theirs."""
+        if self.screen is None:
+            return ~eq
+        margin = np.minimum(-qp.lba, qp.uba)  # at d = 0; inf for a row with no bound
+        prev = self._kept
+        if (
+            prev is not None
+            and self._eq is not None
+            and np.array_equal(eq, self._eq)
+            and bool(np.all(margin[~eq & ~prev] >= 0.5 * self.screen))
+        ):
+            return prev
+        return ~eq & (margin < self.screen)
+
     def solve(self, qp: QPData) -> Step | None:
-        piqp = self._piqp
         a, lba, uba = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
-        h, lbx, ubx = qp.h, qp.lbx, qp.ubx
         eq = lba == uba
-        if self._eq is None or not np.array_equal(eq, self._eq):
-            self._setup_pattern(eq)
+        kept = self._rows_to_keep(qp, eq)
+        self.counts["qps"] += 1
+        while True:
+            if (
+                self._eq is None
+                or self._kept is None
+                or not np.array_equal(eq, self._eq)
+                or not np.array_equal(kept, self._kept)
+            ):
+                self._setup_pattern(eq, kept)
+            step = self._solve_kept(qp, a, lba, uba)
+            if step is None or self.screen is None:
+                return step
+            out = ~eq & ~kept
+            if not out.any():
+                return step
+            ad = np.bincount(self._a_rows, weights=a * step[0][self._a_cols], minlength=self.m)
+            tol = PIQP_SETTINGS["eps_abs"]
+            violated = out & ((ad < lba - tol) | (ad > uba + tol))
+            if not violated.any():
+                return step
+            self.counts["resolves"] += 1
+            kept = kept | violated
+
+    def _solve_kept(
+        self, qp: QPData, a: np.ndarray, lba: np.ndarray, uba: np.ndarray
+    ) -> Step | None:
+        piqp = self._piqp
         P, A, G = self._P, self._A, self._G
-        P.data[:] = h[self._p_take]
+        P.data[:] = qp.h[self._p_take]
         A.data[:] = a[self._a_take]
         G.data[:] = a[self._g_take]
         b, h_l, h_u = lba[self._rows_eq], lba[self._rows_in], uba[self._rows_in]
         g = np.asarray(qp.g, dtype=float).ravel()
+        lbx, ubx = qp.lbx, qp.ubx
         if self._solver is None:
             solver = piqp.SparseSolver()
             solver.settings.verbose = False
@@ -218,13 +275,14 @@ class PiqpQP:
                 setattr(solver.settings, key, value)
             solver.setup(P, g, A, b, G, h_l, h_u, lbx, ubx)
             self._solver = solver
+            self.counts["setups"] += 1
         else:
             self._solver.update(P=P, c=g, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=lbx, x_u=ubx)
         if self._solver.solve() != piqp.PIQP_SOLVED:
             return None
         res = self._solver.result
         d = np.array(res.x)
-        lam_a = np.empty(self.m)
+        lam_a = np.zeros(self.m)  # rows left out: inactive, zero multipliers
         lam_a[self._rows_eq] = res.y
         lam_a[self._rows_in] = res.z_u - res.z_l
         return d, lam_a, res.z_bu - res.z_bl
@@ -250,6 +308,6 @@ def make_qp(config: NMPCConfig, h_sp: Any, a_sp: Any, stages: Any) -> RtiQP:
                     stacklevel=3,
                 )
             return ConicQP("piqp", h_sp, a_sp, stages)
-        return PiqpQP(h_sp, a_sp)
+        return PiqpQP(h_sp, a_sp, config.qp_screen)
     plugin = "piqp" if config.qp_solver == "piqp-casadi" else config.qp_solver
     return ConicQP(plugin, h_sp, a_sp, stages)

@@ -26,6 +26,13 @@ def test_rti_settings_are_checked() -> None:
         NMPCConfig(rti_hessian="bfgs")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="fatrop_mu_init"):
         NMPCConfig(fatrop_mu_init=0.0)
+    assert NMPCConfig().qp_screen == 0.3 and NMPCConfig(qp_screen=None).qp_screen is None
+    for bad in (0, -0.1, float("nan")):
+        with pytest.raises(ValueError, match="qp_screen must be > 0 or None"):
+            NMPCConfig(qp_screen=bad)
+    for wrong in (True, "0.3"):
+        with pytest.raises(TypeError, match="qp_screen must be a number or None"):
+            NMPCConfig(qp_screen=wrong)  # type: ignore[arg-type]
     assert NMPCConfig().rti_dual_repair is False
     with pytest.raises(ValueError, match="max_iter_cold"):
         NMPCConfig(max_iter_cold=0)

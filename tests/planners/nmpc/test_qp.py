@@ -74,6 +74,60 @@ def test_piqp_package_and_casadi_plugin_solve_the_same_qps() -> None:
     assert len(solvers) == 1  # set up once: every later QP was an update
 
 
+def _full_kkt_residual(
+    prob: NMPCProblem, backend: SqpRtiBackend, q: QPData, step: Any
+) -> tuple[float, float]:
+    """Stationarity and the largest violation of any row or bound, on the whole QP."""
+    d = step[0]
+    a = np.asarray(ca.DM(backend._a_sp, q.a).full())
+    free = np.isneginf(q.lba) & np.isposinf(q.uba)
+    a[free] = 0.0
+    ad = a @ d
+    viol = max(
+        float(np.max(np.maximum(q.lba - ad, 0.0), initial=0.0)),
+        float(np.max(np.maximum(ad - q.uba, 0.0), initial=0.0)),
+        float(np.max(np.maximum(q.lbx - d, 0.0), initial=0.0)),
+        float(np.max(np.maximum(d - q.ubx, 0.0), initial=0.0)),
+    )
+    return _kkt_residual(prob, backend, q, step), viol
+
+
+@pytest.mark.parametrize("screen", [0.3, 1e-9])
+def test_screened_qp_gives_the_whole_qps_step(screen: float) -> None:
+    """Rows far from their bounds are left out, the step still solves the whole QP: it
+    meets every row (those left out carry zero multipliers) and stationarity holds with
+    the whole A. With a tiny screen the rows that become active were left out at first:
+    the solver notices the violation and solves again with them in."""
+    prob, qps = _rti_qps()
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    full = PiqpQP(backend._h_sp, backend._a_sp)
+    screened = PiqpQP(backend._h_sp, backend._a_sp, screen)
+    n_in = int(np.sum(qps[0].lba != qps[0].uba))
+    for q in qps:
+        want, got = full.solve(q), screened.solve(q)
+        assert want is not None and got is not None
+        assert len(screened._rows_in) < n_in  # a smaller QP
+        np.testing.assert_allclose(got[0], want[0], atol=1e-4)
+        left_out = (q.lba != q.uba) & ~screened._kept
+        assert np.all(got[1][left_out] == 0.0)
+        stationarity, violation = _full_kkt_residual(prob, backend, q, got)
+        assert stationarity < 1e-5 and violation < 1e-5
+    assert screened.counts["qps"] == len(qps)
+    if screen < 1e-6:
+        assert screened.counts["resolves"] >= 1
+    else:  # the set is kept while the rows left out stay far: mostly updates
+        assert screened.counts["setups"] < len(qps)
+
+
+def test_the_backend_screens_as_configured() -> None:
+    on = _problem("sqp-rti").backend
+    off = _problem("sqp-rti", qp_screen=None).backend
+    assert isinstance(on, SqpRtiBackend) and isinstance(off, SqpRtiBackend)
+    assert isinstance(on.qp, PiqpQP) and on.qp.screen == NMPCConfig().qp_screen
+    assert isinstance(off.qp, PiqpQP) and off.qp.screen is None
+
+
 def test_piqp_sets_up_anew_when_the_equality_rows_change() -> None:
     """A row that turns from an inequality into an equality changes PIQP's A and G: the
     solver is rebuilt and the step honours the new equality."""
@@ -185,6 +239,7 @@ def test_a_pickled_piqp_solver_sets_itself_up_again() -> None:
     want = direct.solve(qps[0])
     twin = pickle.loads(pickle.dumps(direct))
     assert twin._solver is None
+    assert pickle.loads(pickle.dumps(PiqpQP(backend._h_sp, backend._a_sp, 0.5))).screen == 0.5
     got = twin.solve(qps[0])
     assert want is not None and got is not None
     np.testing.assert_allclose(got[0], want[0], atol=1e-9)
