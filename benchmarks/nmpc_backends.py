@@ -50,7 +50,7 @@ import raltper_gym  # noqa: F401  (registers the env ids)
 from planners import RaltperConfig, RaltperPolicy, make_policy
 from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PlanResult
 from planners.nmpc.backends import SqpRtiBackend
-from planners.nmpc.qp import ConicQP, PiqpQP, QPData, RtiQP
+from planners.nmpc.qp import ConicQP, PiqpQP, QPData, RecordingQP, RtiQP
 from raltper_gym.dynamics import DifferentialDrive
 from raltper_gym.geometry import Disk, Ellipse, Polygon, distance
 
@@ -409,22 +409,14 @@ def record_qps(rec: Recording) -> tuple[SqpRtiBackend, list[QPData]]:
     prob = NMPCProblem(base.model, base.footprint, base.config.replace(**QP_SOURCE))
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
-    real, seen = backend.qp, []
-
-    class Spy:
-        name = real.name
-
-        def solve(self, qp: QPData) -> Any:
-            seen.append(qp)
-            return real.solve(qp)
-
-    backend.qp = Spy()
+    real = backend.qp
+    backend.qp = spy = RecordingQP(real)
     try:
         for cyc in rec.cycles:
             prob.solve(cyc.p, *_inputs(prob, base, cyc))
     finally:
         backend.qp = real
-    return backend, seen
+    return backend, spy.qps
 
 
 def qp_solvers(backend: SqpRtiBackend, qps: Sequence[QPData]) -> dict[str, dict[str, Any]]:

@@ -33,7 +33,7 @@ import scipy.sparse as sps
 
 from planners.nmpc.config import NMPCConfig
 
-__all__ = ["ConicQP", "PiqpQP", "QPData", "RtiQP", "make_qp"]
+__all__ = ["ConicQP", "PiqpQP", "QPData", "RecordingQP", "RtiQP", "make_qp"]
 
 #: PIQP's tolerances for the RTI step: 1e-6, not PIQP's default 1e-8 (≈ 10 % faster); the
 #: duality-gap test keeps PIQP's default (loosening it changes the steps by up to 5e-4)
@@ -71,6 +71,21 @@ class RtiQP(Protocol):
     name: str
 
     def solve(self, qp: QPData) -> Step | None: ...
+
+
+class RecordingQP:
+    """An :class:`RtiQP` that keeps every QP it is given (``qps``) and hands it on to
+    ``inner``: put in a backend's place (``backend.qp = RecordingQP(backend.qp)``) to record
+    the QPs of a run, for benchmarks and diagnostics."""
+
+    def __init__(self, inner: RtiQP) -> None:
+        self.inner = inner
+        self.name: str = inner.name
+        self.qps: list[QPData] = []
+
+    def solve(self, qp: QPData) -> Step | None:
+        self.qps.append(qp)
+        return self.inner.solve(qp)
 
 
 def _bound_free_rows(

@@ -13,7 +13,7 @@ import pytest
 
 from planners.nmpc import NMPCConfig, NMPCProblem
 from planners.nmpc.backends import SqpRtiBackend
-from planners.nmpc.qp import ConicQP, PiqpQP, QPData, make_qp
+from planners.nmpc.qp import ConicQP, PiqpQP, QPData, RecordingQP, make_qp
 from tests.planners.nmpc.test_backends import _cycle, _problem
 
 
@@ -22,25 +22,17 @@ def _rti_qps(n_cycles: int = 4) -> tuple[NMPCProblem, list[QPData]]:
     prob = _problem("sqp-rti", rti_hessian="exact")
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
-    seen: list[QPData] = []
     real = backend.qp
     assert isinstance(real, PiqpQP)  # the default, with the package installed
-
-    class Spy:
-        name = real.name
-
-        def solve(self, qp: QPData) -> Any:
-            seen.append(qp)
-            return real.solve(qp)
-
-    backend.qp = Spy()
+    backend.qp = spy = RecordingQP(real)
     x = np.zeros(3)
     prev = prob.solve(*_cycle(prob, x))  # cold: IPOPT
     for _ in range(n_cycles):
         prev = prob.solve(*_cycle(prob, x, prev))
         assert prev.success
         x = prev.states[1]
-    return prob, seen
+    assert spy.name == real.name and len(spy.qps) >= n_cycles
+    return prob, spy.qps
 
 
 def _kkt_residual(prob: NMPCProblem, backend: SqpRtiBackend, q: QPData, step: Any) -> float:
