@@ -13,7 +13,10 @@ patterns (CasADi's), and returns the step with its multipliers in CasADi's conve
   system) and every later QP only updates the values (PIQP's ``update``). The same algorithm
   and settings as CasADi's PIQP plugin, whose interface sets the solver up anew on every
   call; measured on the RTI's recorded QPs, the same steps to 3e-11 and ≈ 30 % less time
-  (README "Solver backends"). Without the package it warns once and uses :class:`ConicQP`.
+  (README "Solver backends"). With ``NMPCConfig.qp_screen`` (the default) it leaves the
+  inequality rows far from their bounds out of the QP and checks the step against them
+  (re-solving with any it violates): the whole QP's step from a smaller QP, 28–40 % less
+  time on the recorded QPs. Without the package it warns once and uses :class:`ConicQP`.
 * :class:`ConicQP` — CasADi's ``conic`` plugins: ``"piqp-casadi"``, ``"hpipm"`` (with the
   OCP structure) and ``"osqp"``.
 
@@ -177,7 +180,8 @@ class PiqpQP:
     ``screen`` (a distance in the rows' units; None: off) leaves out of the QP the
     inequality rows whose bounds are farther than ``screen`` from the linearisation point
     (``d = 0``), and checks the step against them: where it violates one (by more than
-    PIQP's ``eps_abs``) the QP is solved again with the violated rows in. A step that meets
+    PIQP's ``eps_abs``) the QP is solved again with the violated rows in (and with every row
+    where the screened QP fails). A step that meets
     the rows left out minimises the whole QP too (a convex QP: a minimiser of a relaxation
     that is feasible for the whole problem is one of its minimisers), with zero multipliers
     on them (docs/math.md 6). The rows left out stay out, and the solver is only updated,
@@ -202,7 +206,8 @@ class PiqpQP:
         self._solver: Any = None
         self._eq: np.ndarray | None = None
         self._kept: np.ndarray | None = None  #: the inequality rows in the QP (screening)
-        #: QPs solved, solver set-ups, and re-solves with violated rows added (screening)
+        #: QPs solved, solver set-ups, and re-solves (screening: with the violated rows
+        #: added, or with every row after the screened QP failed)
         self.counts = {"qps": 0, "setups": 0, "resolves": 0}
 
     # PIQP's solver is not copyable: a copy or an unpickled one sets up its own on its first QP
@@ -259,11 +264,13 @@ class PiqpQP:
             ):
                 self._setup_pattern(eq, kept)
             step = self._solve_kept(qp, a, lba, uba)
-            if step is None or self.screen is None:
-                return step
             out = ~eq & ~kept
-            if not out.any():
+            if self.screen is None or not out.any():
                 return step
+            if step is None:  # the screened QP failed: the whole one decides
+                self.counts["resolves"] += 1
+                kept = ~eq
+                continue
             ad = np.bincount(self._a_rows, weights=a * step[0][self._a_cols], minlength=self.m)
             tol = PIQP_SETTINGS["eps_abs"]
             violated = out & ((ad < lba - tol) | (ad > uba + tol))

@@ -112,6 +112,28 @@ def test_screened_qp_gives_the_whole_qps_step(screen: float) -> None:
         assert screened.counts["setups"] < len(qps)
 
 
+def test_a_failed_screened_qp_is_solved_whole(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where PIQP fails on the screened QP, the whole QP is solved before giving up."""
+    prob, qps = _rti_qps(1)
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    screened = PiqpQP(backend._h_sp, backend._a_sp, 0.3)
+    n_in = int(np.sum(qps[0].lba != qps[0].uba))
+    real = PiqpQP._solve_kept
+    sizes: list[int] = []
+
+    def fail_when_screened(self: PiqpQP, *args: Any) -> Any:
+        sizes.append(len(self._rows_in))
+        return None if len(self._rows_in) < n_in else real(self, *args)
+
+    monkeypatch.setattr(PiqpQP, "_solve_kept", fail_when_screened)
+    got = screened.solve(qps[0])
+    want = PiqpQP(backend._h_sp, backend._a_sp).solve(qps[0])  # patched too: every row
+    assert got is not None and want is not None
+    np.testing.assert_allclose(got[0], want[0], atol=1e-9)
+    assert sizes[0] < n_in and sizes[1] == n_in and screened.counts["resolves"] == 1
+
+
 def test_the_backend_screens_as_configured() -> None:
     on = _problem("sqp-rti").backend
     off = _problem("sqp-rti", qp_screen=None).backend
