@@ -91,6 +91,13 @@ class RecordingQP:
         return self.inner.solve(qp)
 
 
+def _row_values(
+    a: np.ndarray, rows: np.ndarray, cols: np.ndarray, d: np.ndarray, m: int
+) -> np.ndarray:
+    """``A d`` from the nonzeros ``a`` of ``A`` at ``(rows, cols)`` (``m`` rows)."""
+    return np.bincount(rows, weights=a * d[cols], minlength=m)
+
+
 def _bound_free_rows(
     a: np.ndarray, lba: np.ndarray, uba: np.ndarray, a_rows: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -153,7 +160,7 @@ class ConicQP:
             return None
         d = np.asarray(sol["x"]).ravel()
         if big is not None:
-            ad = np.bincount(self._a_rows, weights=a * d[self._a_cols], minlength=len(lba))
+            ad = _row_values(a, self._a_rows, self._a_cols, d, len(lba))
             if max(np.max(np.abs(d), initial=0.0), np.max(np.abs(ad), initial=0.0)) > big / 2:
                 return None  # the step reached for a bound that is not there
         return d, np.asarray(sol["lam_a"]).ravel(), np.asarray(sol["lam_x"]).ravel()
@@ -271,7 +278,7 @@ class PiqpQP:
                 self.counts["resolves"] += 1
                 kept = ~eq
                 continue
-            ad = np.bincount(self._a_rows, weights=a * step[0][self._a_cols], minlength=self.m)
+            ad = _row_values(a, self._a_rows, self._a_cols, step[0], self.m)
             tol = PIQP_SETTINGS["eps_abs"]
             violated = out & ((ad < lba - tol) | (ad > uba + tol))
             if not violated.any():
