@@ -13,9 +13,10 @@
    and max |Δu₀| against IPOPT's plan of the same cycle; "p99 warm" leaves out each
    episode's first, cold cycle (no multipliers: sqp-rti solves it with IPOPT). sqp-rti also
    reports its preparation and feedback medians; "dual repair" is gauss-newton with
-   ``rti_dual_repair=True``; "qp_screen None" is the fastest setting with every inequality
-   row in its QPs, "piqp-casadi" with CasADi's PIQP plugin instead of PIQP's own package
-   (every row too), for the comparisons in the same run.
+   ``rti_dual_repair=True``; "qp_far_blocks False" is the fastest setting with the far
+   distance blocks kept in its QPs (only the rows screened), "qp_screen None" with every
+   inequality row in its QPs, "piqp-casadi" with CasADi's PIQP plugin instead of PIQP's own
+   package (every row too), for the comparisons in the same run.
 2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
    area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
    check of every executed plan (the footprint at each planned pose against each risk
@@ -24,8 +25,9 @@
    each backend's own closed loop; median wall ms, success rate.
 4. **QP solvers.** The QPs the fastest setting (sqp-rti gauss-newton + codegen) solves while
    it replays the recorded cycles of part 1, each solved again by every QP solver sqp-rti
-   offers (:mod:`planners.nmpc.qp`: PIQP's package set up once and updated, with every row
-   and with the default ``qp_screen``, CasADi's PIQP, HPIPM with the OCP structure, OSQP),
+   offers (:mod:`planners.nmpc.qp`: PIQP's package set up once and updated, with every row,
+   with the default ``qp_screen`` and with the far blocks left out too (the default),
+   CasADi's PIQP, HPIPM with the OCP structure, OSQP),
    interleaved QP by QP in a rotating order: ms a QP (median / p90 / max), failures, and max
    |Δd| against the package's step with every row on the same QP.
 
@@ -72,10 +74,20 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
         {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "rti_dual_repair": True},
     ),
 )
-#: replayed only, for the comparisons in the same run: the fastest setting with every row in
-#: its QPs (no screening), and with CasADi's PIQP plugin (the same QP steps, every row, set up
-#: on every call) instead of PIQP's own package
+#: replayed only, for the comparisons in the same run: the fastest setting with the far
+#: distance blocks kept in its QPs, with every row in its QPs (no screening), and with CasADi's
+#: PIQP plugin (the same QP steps, every row, set up on every call) instead of PIQP's own
+#: package
 REPLAY_ONLY: tuple[tuple[str, dict[str, Any]], ...] = (
+    (
+        "sqp-rti gauss-newton+codegen, qp_far_blocks False",
+        {
+            "backend": "sqp-rti",
+            "rti_hessian": "gauss-newton",
+            "codegen": True,
+            "qp_far_blocks": False,
+        },
+    ),
     (
         "sqp-rti gauss-newton+codegen, qp_screen None",
         {
@@ -424,9 +436,12 @@ def qp_solvers(backend: SqpRtiBackend, qps: Sequence[QPData]) -> dict[str, dict[
     QP, failures, and each step's max |Δd| against PIQP's package on the same QP."""
     h_sp, a_sp = backend._h_sp, backend._a_sp
     stages = backend.problem.stage_structure()
+    screen = NMPCConfig().qp_screen
+    far = PiqpQP(h_sp, a_sp, screen, backend.problem.distance_blocks())
     solvers: list[RtiQP] = [
         PiqpQP(h_sp, a_sp),
-        PiqpQP(h_sp, a_sp, NMPCConfig().qp_screen),
+        PiqpQP(h_sp, a_sp, screen),
+        *([far] if far.shapes else []),  # too few blocks: the screened solver again
         ConicQP("piqp", h_sp, a_sp),
         ConicQP("hpipm", h_sp, a_sp, stages),
         ConicQP("osqp", h_sp, a_sp),

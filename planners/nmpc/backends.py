@@ -461,15 +461,17 @@ class SqpRtiBackend(SolverBackend):
         self._convexify = (
             _BlockConvexifier(self._h_sp, 1e-6) if cfg.rti_hessian == "exact" else None
         )
-        self.qp = qp.make_qp(cfg, self._h_sp, self._a_sp, problem.stage_structure())
+        # the distance blocks (the repair's and the QP's far-block unit) and their rows
+        # stacked, with each block's offset, for one reduceat over them
+        self._blocks = problem.distance_blocks()
+        self.qp = qp.make_qp(
+            cfg, self._h_sp, self._a_sp, problem.stage_structure(), list(self._blocks)
+        )
         self._init_rows = problem.g_slice("init")
         self._x0_cols = problem.w_slice("x0")
         self._p_x0 = problem._p_index["x0"]
         self._cold: IpoptBackend | None = None
         self._prepared: dict[str, Any] | None = None
-        # the distance blocks (the repair's unit) and their rows stacked, with each block's
-        # offset, for one reduceat over them
-        self._blocks = problem.distance_blocks()
         sizes = [len(b.rows) for b in self._blocks]
         self._block_rows = np.concatenate([b.rows for b in self._blocks] or [np.zeros(0, int)])
         self._block_start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)

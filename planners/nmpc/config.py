@@ -112,6 +112,11 @@ class NMPCConfig(LayeredConfig):
     #: violates — the same step to PIQP's tolerance, a smaller QP (planners.nmpc.qp.PiqpQP;
     #: measured: README "Solver backends"); None: every row
     qp_screen: float | None = 0.3
+    #: *build* with ``qp_screen``: also leave out of each QP the distance blocks far from
+    #: their obstacles — their rows and their duals — and give those duals the least-norm
+    #: step that keeps their rows (planners.nmpc.qp.BlockShape; docs/math.md 6): the step of
+    #: the QP in which those duals carry no proximal term, a smaller QP again
+    qp_far_blocks: bool = True
     #: *build* sqp-rti's Hessian: "gauss-newton" (the cost's, constraint curvature ignored)
     #: or "exact" (the Lagrangian's at the shifted multipliers, eigenvalues clipped per block)
     rti_hessian: Literal["gauss-newton", "exact"] = "exact"
@@ -155,6 +160,8 @@ class NMPCConfig(LayeredConfig):
             raise ValueError(
                 f"unknown sqp-rti qp_solver {self.qp_solver!r}; valid: {', '.join(QP_SOLVERS)}"
             )
+        if not isinstance(self.qp_far_blocks, bool):
+            raise TypeError(f"qp_far_blocks must be a bool, got {self.qp_far_blocks!r}")
         if self.qp_screen is not None:
             if isinstance(self.qp_screen, bool) or not isinstance(self.qp_screen, int | float):
                 raise TypeError(f"qp_screen must be a number or None, got {self.qp_screen!r}")

@@ -22,7 +22,8 @@ GOAL = np.array([12.0, 0.0])
 
 
 def _problem(backend: str, **kw: Any) -> NMPCProblem:
-    cfg = NMPCConfig(horizon=N, n_ellipse_slots=1, backend=backend, **kw)  # type: ignore[arg-type]
+    kw = {"n_ellipse_slots": 1, **kw}
+    cfg = NMPCConfig(horizon=N, backend=backend, **kw)  # type: ignore[arg-type]
     return NMPCProblem(DifferentialDrive(), Polygon.rectangle(3.0, 2.0), cfg)
 
 

@@ -33,6 +33,10 @@ def test_rti_settings_are_checked() -> None:
     for wrong in (True, "0.3"):
         with pytest.raises(TypeError, match="qp_screen must be a number or None"):
             NMPCConfig(qp_screen=wrong)  # type: ignore[arg-type]
+    assert NMPCConfig().qp_far_blocks is True
+    for wrong in (1, "yes", None):
+        with pytest.raises(TypeError, match="qp_far_blocks must be a bool"):
+            NMPCConfig(qp_far_blocks=wrong)  # type: ignore[arg-type]
     assert NMPCConfig().rti_dual_repair is False
     with pytest.raises(ValueError, match="max_iter_cold"):
         NMPCConfig(max_iter_cold=0)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from planners.nmpc import NMPCConfig, NMPCProblem
+from planners.nmpc import qp as qp_module
 from planners.nmpc.backends import SqpRtiBackend
 from planners.nmpc.qp import ConicQP, PiqpQP, QPData, RecordingQP, make_qp
 from tests.planners.nmpc.test_backends import _cycle, _problem
@@ -257,3 +258,106 @@ def test_a_pickled_piqp_solver_sets_itself_up_again() -> None:
     got = twin.solve(qps[0])
     assert want is not None and got is not None
     np.testing.assert_allclose(got[0], want[0], atol=1e-9)
+
+
+# ------------------------------------------------------------------------- far blocks
+def _crowd_qps(n_cycles: int = 4) -> tuple[NMPCProblem, list[QPData]]:
+    """The QPs of a short Gauss–Newton sqp-rti loop with five walkers (50 distance blocks,
+    over ``FAR_MIN_BLOCKS``): one beside the path, four far from it."""
+    from tests.planners.nmpc.test_backends import AREA, GOAL, N, _walker
+
+    prob = _problem("sqp-rti", rti_hessian="gauss-newton", n_ellipse_slots=5)
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    backend.qp = spy = RecordingQP(backend.qp)
+    slots = [_walker(5.0, 0.4), *(_walker(4.0 * i, 3.2) for i in range(1, 5))]
+    x = np.zeros(3)
+    ref = np.tile(x, (N + 1, 1))
+    ref[:, 0] += 0.15 * np.arange(N + 1)
+    p, lbg = prob.parameters(x, GOAL, ref, np.zeros(2), AREA, slots)
+    prev = prob.solve(p, lbg, prob.initial_guess(ref, np.tile([1.5, 0.0], (N, 1)), slots))
+    for _ in range(n_cycles):
+        ref = np.vstack([prev.states[1:], prev.states[-1:]])
+        p, lbg = prob.parameters(x, GOAL, ref, prev.controls[0], AREA, slots)
+        w0 = prob.shift(prev.w, "w")
+        w0[prob.w_slice("x0")] = x
+        prev = prob.solve(p, lbg, w0, prob.shift(prev.lam_g, "g"), prob.shift(prev.lam_x, "w"))
+        assert prev.success
+        x = prev.states[1]
+    backend.qp = spy.inner
+    return prob, spy.qps
+
+
+@pytest.mark.parametrize("screen", [0.3, 1e-9])
+def test_far_blocks_give_the_step_of_the_qp_without_their_proximal_term(screen: float) -> None:
+    """The blocks far from their walkers leave the QP with their duals: the step meets every
+    row and bound of the whole QP, and it is a KKT point of the QP in which the duals left
+    out have no Hessian entry (docs/math.md 6). With a tiny screen nearly every block is
+    left out at first; those whose completion fails a row come back and the QP is solved
+    again."""
+    prob, qps = _crowd_qps()
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    assert len(prob.distance_blocks()) >= qp_module.FAR_MIN_BLOCKS
+    far = PiqpQP(backend._h_sp, backend._a_sp, screen, prob.distance_blocks())
+    assert far.shapes and far.name.endswith("far blocks")
+    hr, hc = (np.asarray(v, dtype=int) for v in backend._h_sp.get_triplet())
+    for q in qps:
+        step = far.solve(q)
+        assert step is not None
+        assert far._cols is not None
+        left_out = ~far._cols
+        assert left_out.any()  # a smaller QP: columns went
+        assert np.all(step[2][left_out] == 0.0)
+        # the QP without the proximal term on the duals left out
+        h = q.h.copy()
+        h[(hr == hc) & left_out[hr]] = 0.0
+        stationarity, violation = _full_kkt_residual(prob, backend, replace(q, h=h), step)
+        assert stationarity < 1e-5 and violation < 1e-5
+    assert far.counts["qps"] == len(qps) and far.counts["blocks_out"] > 0
+    if screen < 1e-6:
+        assert far.counts["resolves"] >= 1
+
+
+def test_far_blocks_stay_out_only_where_the_bookkeeping_pays() -> None:
+    """Too few blocks in the problem (the one-walker lane of the other tests) or the exact
+    Hessian (it couples the duals with the heading): none is left out."""
+    few = _problem("sqp-rti", rti_hessian="gauss-newton").backend
+    exact = _problem("sqp-rti", rti_hessian="exact", n_ellipse_slots=5).backend
+    many = _problem("sqp-rti", rti_hessian="gauss-newton", n_ellipse_slots=5).backend
+    off = _problem(
+        "sqp-rti", rti_hessian="gauss-newton", n_ellipse_slots=5, qp_far_blocks=False
+    ).backend
+    for backend, shapes in ((few, False), (exact, False), (many, True), (off, False)):
+        assert isinstance(backend, SqpRtiBackend) and isinstance(backend.qp, PiqpQP)
+        assert bool(backend.qp.shapes) is shapes
+    assert isinstance(exact, SqpRtiBackend)
+    with pytest.raises(ValueError, match="coupled in the Hessian"):
+        PiqpQP(exact._h_sp, exact._a_sp, 0.3, exact.problem.distance_blocks())
+
+
+def test_a_pickled_piqp_solver_keeps_its_far_blocks() -> None:
+    import pickle
+
+    prob, qps = _crowd_qps(1)
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    far = PiqpQP(backend._h_sp, backend._a_sp, 0.3, prob.distance_blocks())
+    twin = pickle.loads(pickle.dumps(far))
+    assert len(twin.shapes) == len(far.shapes)
+    want, got = far.solve(qps[0]), twin.solve(qps[0])
+    assert want is not None and got is not None
+    np.testing.assert_allclose(got[0], want[0], atol=1e-9)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_psd_solve_matches_numpy_and_flags_singular_matrices(n: int) -> None:
+    rng = np.random.default_rng(n)
+    M = rng.normal(size=(40, n, 6)) * rng.uniform(1e-3, 1e3, size=(40, 1, 1))
+    M[:5, -1] = 0.0  # rank-deficient: singular
+    gram, r = M @ M.transpose(0, 2, 1), rng.normal(size=(40, n))
+    x, singular = qp_module._psd_solve(gram, r)
+    assert np.all(singular[:5]) and not np.any(singular[5:])
+    want = np.linalg.solve(gram[5:], r[5:, :, None])[:, :, 0]
+    np.testing.assert_allclose(x[5:], want, rtol=1e-8, atol=1e-12 * np.abs(want).max())
+    assert np.all(x[:5] == 0.0)
