@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import sys
 import warnings
 from dataclasses import replace
@@ -10,6 +11,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planners.nmpc import NMPCConfig, NMPCProblem
 from planners.nmpc import qp as qp_module
@@ -361,3 +364,49 @@ def test_psd_solve_matches_numpy_and_flags_singular_matrices(n: int) -> None:
     want = np.linalg.solve(gram[5:], r[5:, :, None])[:, :, 0]
     np.testing.assert_allclose(x[5:], want, rtol=1e-8, atol=1e-12 * np.abs(want).max())
     assert np.all(x[:5] == 0.0)
+
+
+@functools.lru_cache(maxsize=1)
+def _crowd_cached() -> tuple[NMPCProblem, list[QPData]]:
+    return _crowd_qps(3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 3), st.floats(0.0, 0.5), st.integers(0, 2**16))
+def test_a_completed_far_block_meets_every_row_and_bound_of_its_block(
+    which: int, scale: float, seed: int
+) -> None:
+    """Whatever primal step the QP gives (drawn), a block the completion accepts has dual steps
+    that close its equalities, keep its other rows and its duals' bounds; a block it refuses
+    keeps zero dual steps (it goes back to the QP)."""
+    prob, qps = _crowd_cached()
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    q = qps[which % len(qps)]
+    solver = PiqpQP(backend._h_sp, backend._a_sp, 0.3, prob.distance_blocks())
+    a, lba, uba = qp_module._bound_free_rows(q.a, q.lba, q.uba, solver._a_rows)
+    eq = lba == uba
+    tol = qp_module.PIQP_SETTINGS["eps_abs"]
+    duals = np.zeros(solver.n, dtype=bool)
+    for shape in solver.shapes:
+        duals[shape.cols.ravel()] = True
+    rng = np.random.default_rng(seed)
+    d = np.where(duals, 0.0, scale * rng.normal(size=solver.n))
+    d = np.clip(d, q.lbx, q.ubx)
+    ad = qp_module._row_values(a, solver._a_rows, solver._a_cols, d, solver.m)
+    margin = np.minimum(-lba, uba)
+    accepted = 0
+    for shape in solver.shapes:
+        shape.far(eq, margin, np.zeros(solver.n, dtype=bool), 0.3, tol)  # the row pattern
+        sel = np.arange(len(shape.rows))
+        ok = shape.complete(sel, a, lba, uba, ad, q, d)
+        after = qp_module._row_values(a, solver._a_rows, solver._a_cols, d, solver.m)
+        for b in sel[ok]:
+            rows, cols = shape.rows[b], shape.cols[b]
+            assert np.all(after[rows] >= lba[rows] - tol) and np.all(after[rows] <= uba[rows] + tol)
+            e = rows[eq[rows]]
+            np.testing.assert_allclose(after[e], lba[e], atol=1e-9)
+            assert np.all(d[cols] >= q.lbx[cols] - 1e-12) and np.all(d[cols] <= q.ubx[cols] + 1e-12)
+        assert np.all(d[shape.cols[sel[~ok]]] == 0.0)
+        accepted += int(ok.sum())
+    assert accepted >= 1  # the blocks of the four far walkers take any such step
