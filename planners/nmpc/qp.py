@@ -304,7 +304,13 @@ class BlockShape:
         columns with a cost gradient or outside their bounds at ``d = 0``)."""
         eq_r = eq[self.rows]
         if self.eq is None:
-            self.eq = eq_r[0].copy()
+            # the pattern of a block in use (an empty obstacle slot's rows have no bounds at
+            # all, so no equalities): none in use yet, none left out
+            used = np.flatnonzero(eq_r.any(axis=1))
+            if not len(used):
+                none = np.zeros(len(self.rows), dtype=bool)
+                return none, none
+            self.eq = eq_r[used[0]].copy()
         m = margin[self.rows]
         # the rows on λ alone need only hold at d = 0; the others set the distance
         lam_rows = self.lam_only & ~eq_r

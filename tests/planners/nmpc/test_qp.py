@@ -410,3 +410,22 @@ def test_a_completed_far_block_meets_every_row_and_bound_of_its_block(
         assert np.all(d[shape.cols[sel[~ok]]] == 0.0)
         accepted += int(ok.sum())
     assert accepted >= 1  # the blocks of the four far walkers take any such step
+
+
+def test_far_blocks_learn_the_row_pattern_from_a_block_in_use() -> None:
+    """A first QP in which every walker slot is empty (their rows carry no bounds at all)
+    does not fix the blocks' pattern: once walkers are there, far blocks leave the QP."""
+    prob, qps = _crowd_cached()
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    solver = PiqpQP(backend._h_sp, backend._a_sp, 0.3, prob.distance_blocks())
+    rows = np.concatenate([b.rows for b in prob.distance_blocks()])
+    lba, uba = qps[0].lba.copy(), qps[0].uba.copy()
+    lba[rows], uba[rows] = -np.inf, np.inf
+    assert solver.solve(replace(qps[0], lba=lba, uba=uba)) is not None
+    assert solver.counts["blocks_out"] == 0
+    assert all(shape.eq is None for shape in solver.shapes)
+    assert solver.solve(qps[1]) is not None
+    assert solver.counts["blocks_out"] > 0
+    for shape in solver.shapes:
+        assert shape.eq is not None and shape.eq.any()
