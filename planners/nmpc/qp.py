@@ -297,27 +297,36 @@ class BlockShape:
         self.eq: np.ndarray | None = None  #: which of a block's rows are equalities
 
     def far(
-        self, eq: np.ndarray, margin: np.ndarray, col_bad: np.ndarray, screen: float, tol: float
+        self,
+        eq: np.ndarray,
+        margin: np.ndarray,
+        col_bad: np.ndarray,
+        free: np.ndarray,
+        screen: float,
+        tol: float,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Which blocks may be left out of this QP, at the screen and at half of it
         (``margin``: each row's distance to its bounds at ``d = 0``; ``col_bad``: the
-        columns with a cost gradient or outside their bounds at ``d = 0``)."""
+        columns with a cost gradient or outside their bounds at ``d = 0``; ``free``: the
+        rows with no bound at all). A block whose rows are all free (an empty obstacle slot)
+        may always be left out: its duals' step is zero."""
         eq_r = eq[self.rows]
+        empty = np.all(free[self.rows], axis=1)
+        usable = ~np.any(col_bad[self.cols], axis=1)
+        if self.eq is None:  # the pattern of a block in use
+            used = np.flatnonzero(~empty & eq_r.any(axis=1))
+            if len(used):
+                self.eq = eq_r[used[0]].copy()
         if self.eq is None:
-            # the pattern of a block in use (an empty obstacle slot's rows have no bounds at
-            # all, so no equalities): none in use yet, none left out
-            used = np.flatnonzero(eq_r.any(axis=1))
-            if not len(used):
-                none = np.zeros(len(self.rows), dtype=bool)
-                return none, none
-            self.eq = eq_r[used[0]].copy()
+            return empty & usable, empty & usable
         m = margin[self.rows]
         # the rows on λ alone need only hold at d = 0; the others set the distance
         lam_rows = self.lam_only & ~eq_r
         nearest = np.where(eq_r | lam_rows, np.inf, m).min(axis=1)
         wrong = (eq_r != self.eq) | (lam_rows & (m < -tol))
-        ok = ~(np.any(wrong, axis=1) | np.any(col_bad[self.cols], axis=1))
-        return ok & (nearest >= screen), ok & (nearest >= 0.5 * screen)
+        ok = usable & ~empty & ~np.any(wrong, axis=1)
+        idle = empty & usable
+        return idle | (ok & (nearest >= screen)), idle | (ok & (nearest >= 0.5 * screen))
 
     def complete(
         self,
@@ -328,12 +337,30 @@ class BlockShape:
         ad: np.ndarray,
         qp: QPData,
         d: np.ndarray,
+        free: np.ndarray,
     ) -> np.ndarray:
         """Write into ``d`` the dual steps of the blocks ``sel`` (``ad``: ``A d`` with zero
         dual steps): the least-norm step that closes the linearised equalities, with the
         rows on λ alone and the duals' bounds held where the step would cross them (an
-        active-set loop, for the blocks that need it). Returns which blocks got a step with
-        which every one of their rows holds (to PIQP's ``eps_abs``)."""
+        active-set loop, for the blocks that need it); zero for a block whose rows are all
+        ``free`` (no bounds). Returns which blocks got a step with which every one of their
+        rows holds (to PIQP's ``eps_abs``)."""
+        ok = np.ones(len(sel), dtype=bool)
+        used = ~np.all(free[self.rows[sel]], axis=1)
+        if used.any():
+            ok[used] = self._complete_used(sel[used], a, lba, uba, ad, qp, d)
+        return ok
+
+    def _complete_used(
+        self,
+        sel: np.ndarray,
+        a: np.ndarray,
+        lba: np.ndarray,
+        uba: np.ndarray,
+        ad: np.ndarray,
+        qp: QPData,
+        d: np.ndarray,
+    ) -> np.ndarray:
         assert self.eq is not None
         tol = PIQP_SETTINGS["eps_abs"]
         rows, cols = self.rows[sel], self.cols[sel]
@@ -538,7 +565,8 @@ class PiqpQP:
         tol = PIQP_SETTINGS["eps_abs"]
         g = np.asarray(qp.g, dtype=float).ravel()
         col_bad = (g != 0.0) | (qp.lbx > tol) | (qp.ubx < -tol)
-        both = [s.far(eq, margin, col_bad, self.screen, tol) for s in self.shapes]
+        free = np.isneginf(qp.lba) & np.isposinf(qp.uba)
+        both = [s.far(eq, margin, col_bad, free, self.screen, tol) for s in self.shapes]
         new = [f for f, _ in both]
         prev = self._far
         if prev is not None and self._eq_all is not None and np.array_equal(eq, self._eq_all):
@@ -613,10 +641,12 @@ class PiqpQP:
                 continue
             d = step[0]
             ad = _row_values(a, self._a_rows, self._a_cols, d, self.m)
+            free = np.isneginf(qp.lba) & np.isposinf(qp.uba)
             for f, shape in zip(far, self.shapes, strict=True):
                 sel = np.flatnonzero(f)
                 if len(sel):
-                    f[sel[~shape.complete(sel, a, lba, uba, ad, qp, d)]] = False
+                    ok = shape.complete(sel, a, lba, uba, ad, qp, d, free)
+                    f[sel[~ok]] = False
             # the rows left out by the screen: far blocks' duals are not on them
             violated = out & ((ad < lba - tol) | (ad > uba + tol))
             new_out, new_cols = self._left_out(far)

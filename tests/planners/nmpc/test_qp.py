@@ -397,9 +397,10 @@ def test_a_completed_far_block_meets_every_row_and_bound_of_its_block(
     margin = np.minimum(-lba, uba)
     accepted = 0
     for shape in solver.shapes:
-        shape.far(eq, margin, np.zeros(solver.n, dtype=bool), 0.3, tol)  # the row pattern
+        free = np.isneginf(q.lba) & np.isposinf(q.uba)
+        shape.far(eq, margin, np.zeros(solver.n, dtype=bool), free, 0.3, tol)  # the pattern
         sel = np.arange(len(shape.rows))
-        ok = shape.complete(sel, a, lba, uba, ad, q, d)
+        ok = shape.complete(sel, a, lba, uba, ad, q, d, free)
         after = qp_module._row_values(a, solver._a_rows, solver._a_cols, d, solver.m)
         for b in sel[ok]:
             rows, cols = shape.rows[b], shape.cols[b]
@@ -414,18 +415,26 @@ def test_a_completed_far_block_meets_every_row_and_bound_of_its_block(
 
 def test_far_blocks_learn_the_row_pattern_from_a_block_in_use() -> None:
     """A first QP in which every walker slot is empty (their rows carry no bounds at all)
-    does not fix the blocks' pattern: once walkers are there, far blocks leave the QP."""
+    leaves every block out — their duals' step is zero — without fixing the blocks' row
+    pattern: once walkers are there, the far ones leave the QP."""
     prob, qps = _crowd_cached()
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
-    solver = PiqpQP(backend._h_sp, backend._a_sp, 0.3, prob.distance_blocks())
-    rows = np.concatenate([b.rows for b in prob.distance_blocks()])
+    blocks = prob.distance_blocks()
+    solver = PiqpQP(backend._h_sp, backend._a_sp, 0.3, blocks)
+    rows = np.concatenate([b.rows for b in blocks])
     lba, uba = qps[0].lba.copy(), qps[0].uba.copy()
     lba[rows], uba[rows] = -np.inf, np.inf
-    assert solver.solve(replace(qps[0], lba=lba, uba=uba)) is not None
-    assert solver.counts["blocks_out"] == 0
+    empty = replace(qps[0], lba=lba, uba=uba)
+    step = solver.solve(empty)
+    assert step is not None and solver.counts["blocks_out"] == len(blocks)
+    duals = np.concatenate([np.concatenate([b.lam, b.mu]) for b in blocks])
+    assert np.all(step[0][duals] == 0.0)
+    want = PiqpQP(backend._h_sp, backend._a_sp, 0.3).solve(empty)
+    assert want is not None  # the same QP with the blocks in: the same step
+    np.testing.assert_allclose(step[0], want[0], atol=1e-4)
     assert all(shape.eq is None for shape in solver.shapes)
     assert solver.solve(qps[1]) is not None
-    assert solver.counts["blocks_out"] > 0
+    assert len(blocks) < solver.counts["blocks_out"] < 2 * len(blocks)
     for shape in solver.shapes:
         assert shape.eq is not None and shape.eq.any()
