@@ -345,24 +345,13 @@ class BlockShape:
         active-set loop, for the blocks that need it); zero for a block whose rows are all
         ``free`` (no bounds). Returns which blocks got a step with which every one of their
         rows holds (to PIQP's ``eps_abs``)."""
-        ok = np.ones(len(sel), dtype=bool)
+        done = np.ones(len(sel), dtype=bool)
         used = ~np.all(free[self.rows[sel]], axis=1)
-        if used.any():
-            ok[used] = self._complete_used(sel[used], a, lba, uba, ad, qp, d)
-        return ok
-
-    def _complete_used(
-        self,
-        sel: np.ndarray,
-        a: np.ndarray,
-        lba: np.ndarray,
-        uba: np.ndarray,
-        ad: np.ndarray,
-        qp: QPData,
-        d: np.ndarray,
-    ) -> np.ndarray:
+        if not used.any():
+            return done
         assert self.eq is not None
         tol = PIQP_SETTINGS["eps_abs"]
+        sel = sel[used]
         rows, cols = self.rows[sel], self.cols[sel]
         pos = self.z_pos[sel]
         M = np.where(pos >= 0, a[np.maximum(pos, 0)], 0.0)  # B × rows × duals
@@ -387,7 +376,8 @@ class BlockShape:
             ok[again] = k
         ok &= np.all((value >= low_r - tol) & (value <= up_r + tol), axis=1)
         d[cols[ok]] = step[ok]
-        return ok
+        done[used] = ok
+        return done
 
     def _active_set(
         self,
