@@ -360,8 +360,8 @@ class BlockShape:
         # the first pass: the equalities alone, every dual free
         e = np.flatnonzero(self.eq)
         me = M[:, e, :]
-        y, ok = _psd_solve(me @ me.transpose(0, 2, 1), low_r[:, e] - base[:, e])
-        ok = ~ok
+        y, singular = _psd_solve(me @ me.transpose(0, 2, 1), low_r[:, e] - base[:, e])
+        ok = ~singular
         step = (y[:, None, :] @ me)[:, 0, :]
         value = base + (M @ step[:, :, None])[:, :, 0]
         within = (value >= low_r) & (value <= up_r)
@@ -370,7 +370,7 @@ class BlockShape:
         again = np.flatnonzero(ok & ~inside)
         if len(again):
             s, v, k = self._active_set(
-                M[again], base[again], low_r[again], up_r[again], lo[again], hi[again], again
+                M[again], base[again], low_r[again], up_r[again], lo[again], hi[again], sel[again]
             )
             step[again], value[again] = s, v
             ok[again] = k
@@ -389,8 +389,9 @@ class BlockShape:
         hi: np.ndarray,
         which: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The dual steps of the blocks whose equality-only step crossed a bound: rows on λ
-        alone and duals that would cross a bound are held there, until none does."""
+        """The dual steps of the blocks ``which`` (their indices in this shape), whose
+        equality-only step crossed a bound: rows on λ alone and duals that would cross a bound
+        are held there, until none does."""
         assert self.eq is not None
         lam_only = self.lam_only[which]
         active = np.broadcast_to(self.eq, base.shape).copy()
@@ -547,7 +548,9 @@ class PiqpQP:
         self._p_take = upper[order]
         self._solver = None
 
-    def _far_blocks(self, qp: QPData, eq: np.ndarray, margin: np.ndarray) -> list[np.ndarray]:
+    def _far_blocks(
+        self, qp: QPData, eq: np.ndarray, margin: np.ndarray, free: np.ndarray
+    ) -> list[np.ndarray]:
         """The blocks to leave out: the previous ones while each stays far at half the
         screen, unless :data:`FAR_REFRESH` of all blocks more are far at the screen (a new
         set, a new setup); else those far at the screen."""
@@ -555,7 +558,6 @@ class PiqpQP:
         tol = PIQP_SETTINGS["eps_abs"]
         g = np.asarray(qp.g, dtype=float).ravel()
         col_bad = (g != 0.0) | (qp.lbx > tol) | (qp.ubx < -tol)
-        free = np.isneginf(qp.lba) & np.isposinf(qp.uba)
         both = [s.far(eq, margin, col_bad, free, self.screen, tol) for s in self.shapes]
         new = [f for f, _ in both]
         prev = self._far
@@ -602,7 +604,8 @@ class PiqpQP:
         a, lba, uba = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
         eq = lba == uba
         margin = np.minimum(-lba, uba)  # at d = 0; inf for a row with no bound
-        far = self._far_blocks(qp, eq, margin) if self.shapes else []
+        free = np.isneginf(qp.lba) & np.isposinf(qp.uba)  # rows with no bound at all
+        far = self._far_blocks(qp, eq, margin, free) if self.shapes else []
         rows_out, cols = self._left_out(far)
         kept = self._rows_to_keep(qp, eq, margin, rows_out)
         self.counts["qps"] += 1
@@ -631,18 +634,19 @@ class PiqpQP:
                 continue
             d = step[0]
             ad = _row_values(a, self._a_rows, self._a_cols, d, self.m)
-            free = np.isneginf(qp.lba) & np.isposinf(qp.uba)
+            failed = False
             for f, shape in zip(far, self.shapes, strict=True):
                 sel = np.flatnonzero(f)
                 if len(sel):
                     ok = shape.complete(sel, a, lba, uba, ad, qp, d, free)
                     f[sel[~ok]] = False
+                    failed |= not ok.all()
             # the rows left out by the screen: far blocks' duals are not on them
             violated = out & ((ad < lba - tol) | (ad > uba + tol))
-            new_out, new_cols = self._left_out(far)
-            if not violated.any() and np.array_equal(new_out, rows_out):
+            if not (violated.any() or failed):
                 self.counts["blocks_out"] += sum(int(f.sum()) for f in far)
                 return step
+            new_out, new_cols = self._left_out(far)
             # the blocks whose completion failed come back with their rows (screened like
             # any other), and the violated rows join
             self.counts["resolves"] += 1
