@@ -31,9 +31,12 @@ def _walker(x: float = 5.0, y: float = 0.4) -> EllipseSlot:
     return EllipseSlot(np.tile([x, y], (N, 1)), np.tile(np.eye(2) * 0.01, (N, 1, 1)), 2.0, 0.35)
 
 
-def _cycle(prob: NMPCProblem, x: np.ndarray, prev: Any = None) -> tuple[Any, ...]:
-    """(p, lbg, w0, lam_g0, lam_x0) of one control cycle, warm from ``prev``."""
-    slots = [_walker()]
+def _cycle(
+    prob: NMPCProblem, x: np.ndarray, prev: Any = None, slots: list[EllipseSlot] | None = None
+) -> tuple[Any, ...]:
+    """(p, lbg, w0, lam_g0, lam_x0) of one control cycle, warm from ``prev`` (``slots``: the
+    walkers; default one beside the path)."""
+    slots = [_walker()] if slots is None else slots
     if prev is None:
         ref = np.tile(x, (N + 1, 1))
         ref[:, 0] += 0.15 * np.arange(N + 1)

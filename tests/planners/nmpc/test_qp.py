@@ -21,18 +21,21 @@ from planners.nmpc.qp import ConicQP, PiqpQP, QPData, RecordingQP, make_qp
 from tests.planners.nmpc.test_backends import _cycle, _problem
 
 
-def _rti_qps(n_cycles: int = 4) -> tuple[NMPCProblem, list[QPData]]:
-    """The QPs a short sqp-rti closed loop solves (each QP's arguments, as given)."""
-    prob = _problem("sqp-rti", rti_hessian="exact")
+def _rti_qps(
+    n_cycles: int = 4, slots: list[Any] | None = None, **kw: Any
+) -> tuple[NMPCProblem, list[QPData]]:
+    """The QPs a short sqp-rti closed loop solves (each QP's arguments, as given); ``kw``:
+    the problem's config (default: the exact Hessian), ``slots``: the walkers."""
+    prob = _problem("sqp-rti", **{"rti_hessian": "exact", **kw})
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
     real = backend.qp
     assert isinstance(real, PiqpQP)  # the default, with the package installed
     backend.qp = spy = RecordingQP(real)
     x = np.zeros(3)
-    prev = prob.solve(*_cycle(prob, x))  # cold: IPOPT
+    prev = prob.solve(*_cycle(prob, x, slots=slots))  # cold: IPOPT
     for _ in range(n_cycles):
-        prev = prob.solve(*_cycle(prob, x, prev))
+        prev = prob.solve(*_cycle(prob, x, prev, slots))
         assert prev.success
         x = prev.states[1]
     assert spy.name == real.name and len(spy.qps) >= n_cycles
@@ -267,28 +270,10 @@ def test_a_pickled_piqp_solver_sets_itself_up_again() -> None:
 def _crowd_qps(n_cycles: int = 4) -> tuple[NMPCProblem, list[QPData]]:
     """The QPs of a short Gauss–Newton sqp-rti loop with five walkers (50 distance blocks,
     over ``FAR_MIN_BLOCKS``): one beside the path, four far from it."""
-    from tests.planners.nmpc.test_backends import AREA, GOAL, N, _walker
+    from tests.planners.nmpc.test_backends import _walker
 
-    prob = _problem("sqp-rti", rti_hessian="gauss-newton", n_ellipse_slots=5)
-    backend = prob.backend
-    assert isinstance(backend, SqpRtiBackend)
-    backend.qp = spy = RecordingQP(backend.qp)
-    slots = [_walker(5.0, 0.4), *(_walker(4.0 * i, 3.2) for i in range(1, 5))]
-    x = np.zeros(3)
-    ref = np.tile(x, (N + 1, 1))
-    ref[:, 0] += 0.15 * np.arange(N + 1)
-    p, lbg = prob.parameters(x, GOAL, ref, np.zeros(2), AREA, slots)
-    prev = prob.solve(p, lbg, prob.initial_guess(ref, np.tile([1.5, 0.0], (N, 1)), slots))
-    for _ in range(n_cycles):
-        ref = np.vstack([prev.states[1:], prev.states[-1:]])
-        p, lbg = prob.parameters(x, GOAL, ref, prev.controls[0], AREA, slots)
-        w0 = prob.shift(prev.w, "w")
-        w0[prob.w_slice("x0")] = x
-        prev = prob.solve(p, lbg, w0, prob.shift(prev.lam_g, "g"), prob.shift(prev.lam_x, "w"))
-        assert prev.success
-        x = prev.states[1]
-    backend.qp = spy.inner
-    return prob, spy.qps
+    walkers = [_walker(5.0, 0.4), *(_walker(4.0 * i, 3.2) for i in range(1, 5))]
+    return _rti_qps(n_cycles, walkers, rti_hessian="gauss-newton", n_ellipse_slots=5)
 
 
 @pytest.mark.parametrize("screen", [0.3, 1e-9])
