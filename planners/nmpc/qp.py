@@ -10,10 +10,12 @@ patterns (CasADi's), and returns the step with its multipliers in CasADi's conve
 
 * :class:`PiqpQP` (``qp_solver="piqp"``) — PIQP through its own package, one persistent
   sparse solver: the problem is set up once (ordering and symbolic factorisation of the KKT
-  system) and every later QP only updates the values (PIQP's ``update``). The same algorithm
-  and settings as CasADi's PIQP plugin, whose interface sets the solver up anew on every
-  call; measured on the RTI's recorded QPs, the same steps to 3e-11 and ≈ 30 % less time
-  (README "Solver backends"). With ``NMPCConfig.qp_screen`` (the default) it leaves the
+  system) and every later QP only updates the values (PIQP's ``update``), keeping the
+  set-up's scaling (:data:`PIQP_PACKAGE_SETTINGS`). The same algorithm and tolerances as
+  CasADi's PIQP plugin, whose interface sets the solver up anew on every call; measured on
+  the RTI's recorded QPs, the same steps to 3e-11 with the scaling computed anew on every
+  update, to PIQP's tolerance (1.7e-5) with it kept, and ≈ 30 % less time (README "Solver
+  backends"). With ``NMPCConfig.qp_screen`` (the default) it leaves the
   inequality rows far from their bounds out of the QP and checks the step against them
   (re-solving with any it violates): the whole QP's step from a smaller QP, 28–40 % less
   time on the recorded QPs. With ``NMPCConfig.qp_far_blocks`` (the default) it also leaves
@@ -54,6 +56,12 @@ __all__ = [
 #: PIQP's tolerances for the RTI step: 1e-6, not PIQP's default 1e-8 (≈ 10 % faster); the
 #: duality-gap test keeps PIQP's default (loosening it changes the steps by up to 5e-4)
 PIQP_SETTINGS: dict[str, float] = {"eps_abs": 1e-6, "eps_rel": 1e-7}
+#: :class:`PiqpQP` only (CasADi's plugin has no such option and sets PIQP up on every call):
+#: an update keeps the set-up's Ruiz scaling instead of computing it anew. Measured on the
+#: recorded RTI QPs (one recording per env, interleaved with the default, two passes): 5–6 %
+#: less time a QP (lane 1.37 → 1.28 ms, open area 3.09 → 2.90, highway 1.05 → 1.00), the same
+#: PIQP iterations, steps within 1.7e-5 (the solver's tolerance) of the rescaled ones
+PIQP_PACKAGE_SETTINGS: dict[str, float | bool] = {"preconditioner_reuse_on_update": True}
 
 #: CasADi's HPIPM interface does not converge with infinite bounds (the highway's RTI QPs: 31
 #: of 40 stopped at its iteration limit or its minimum step; so do bounds of ±1e8), so they
@@ -669,7 +677,7 @@ class PiqpQP:
         if self._solver is None:
             solver = piqp.SparseSolver()
             solver.settings.verbose = False
-            for key, value in PIQP_SETTINGS.items():
+            for key, value in {**PIQP_SETTINGS, **PIQP_PACKAGE_SETTINGS}.items():
                 setattr(solver.settings, key, value)
             solver.setup(P, g, A, b, G, h_l, h_u, lbx, ubx)
             self._solver = solver

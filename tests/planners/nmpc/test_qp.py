@@ -52,9 +52,17 @@ def _kkt_residual(prob: NMPCProblem, backend: SqpRtiBackend, q: QPData, step: An
     return float(np.max(np.abs(h @ d + q.g + a.T @ lam_a + lam_x)))
 
 
-def test_piqp_package_and_casadi_plugin_solve_the_same_qps() -> None:
+@pytest.mark.parametrize("reuse_scaling", [False, True])
+def test_piqp_package_and_casadi_plugin_solve_the_same_qps(
+    reuse_scaling: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The persistent solver (set up once, then updated) gives CasADi's PIQP steps and
-    multipliers, QP after QP; both satisfy stationarity in CasADi's convention."""
+    multipliers, QP after QP, where it computes the scaling anew on every update as the
+    plugin does; keeping the set-up's scaling (the default) changes only how PIQP gets to
+    the same KKT point: the first QP (the set-up) is the plugin's, the later ones solve the
+    same QPs to the solver's tolerance. Both satisfy stationarity in CasADi's convention."""
+    settings = {"preconditioner_reuse_on_update": reuse_scaling}
+    monkeypatch.setattr(qp_module, "PIQP_PACKAGE_SETTINGS", settings)
     prob, qps = _rti_qps()
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
@@ -63,12 +71,17 @@ def test_piqp_package_and_casadi_plugin_solve_the_same_qps() -> None:
     plugin = ConicQP("piqp", backend._h_sp, backend._a_sp)
     assert plugin.name == "piqp-casadi"
     solvers = set()
-    for q in qps:
+    for i, q in enumerate(qps):
         mine, theirs = direct.solve(q), plugin.solve(q)
         assert mine is not None and theirs is not None
-        for got, want in zip(mine, theirs, strict=True):
-            np.testing.assert_allclose(got, want, atol=1e-7, rtol=1e-7)
+        assert direct._solver.settings.preconditioner_reuse_on_update is reuse_scaling
+        if i == 0 or not reuse_scaling:
+            for got, want in zip(mine, theirs, strict=True):
+                np.testing.assert_allclose(got, want, atol=1e-7, rtol=1e-7)
+        else:  # another scaling: the same QP solved to PIQP's eps_abs (1e-6)
+            np.testing.assert_allclose(mine[0], theirs[0], atol=1e-4)
         assert _kkt_residual(prob, backend, q, mine) < 1e-5
+        assert _kkt_residual(prob, backend, q, theirs) < 1e-5
         solvers.add(id(direct._solver))
     assert len(solvers) == 1  # set up once: every later QP was an update
 
