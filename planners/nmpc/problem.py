@@ -217,6 +217,10 @@ class NMPCProblem:
             if self._slack_names
             else np.zeros(0, dtype=int)
         )
+        #: the states' and the controls' columns of ``w``, stage by stage (one fancy index in
+        #: states_of / controls_of instead of a stack of N slices: ≈ 0.1 ms less a result)
+        self._x_cols = np.stack([W.index[f"x{k}"] for k in range(self.N + 1)])
+        self._u_cols = np.stack([W.index[f"u{k}"] for k in range(self.N)])
 
     def _state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lb = -np.inf * np.ones(self.model.nx)
@@ -411,11 +415,11 @@ class NMPCProblem:
 
     def states_of(self, w: np.ndarray) -> np.ndarray:
         """``(N+1, nx)`` states of a primal vector."""
-        return np.stack([w[self._w_index[f"x{k}"]] for k in range(self.N + 1)])
+        return np.asarray(w)[self._x_cols]
 
     def controls_of(self, w: np.ndarray) -> np.ndarray:
         """``(N, nu)`` controls of a primal vector."""
-        return np.stack([w[self._w_index[f"u{k}"]] for k in range(self.N)])
+        return np.asarray(w)[self._u_cols]
 
     def slack_of(self, w: np.ndarray) -> float:
         """Largest slack of a primal vector (m); 0 for a hard problem."""
