@@ -32,8 +32,8 @@ __all__ = [
 #: the NLP solvers of :class:`NMPCConfig.backend` (docs: README, "Solver backends")
 Backend = Literal["ipopt", "fatrop", "sqp-rti"]
 #: the QP solvers sqp-rti can use: "piqp" through its own package (a persistent solver),
-#: "piqp-casadi" (CasADi's PIQP plugin: the same steps, set up on every QP), CasADi's
-#: "hpipm" and "osqp" (:mod:`planners.nmpc.qp`)
+#: "piqp-casadi" (CasADi's PIQP plugin: the same QPs to PIQP's tolerance, set up on every
+#: QP), CasADi's "hpipm" and "osqp" (:mod:`planners.nmpc.qp`)
 QpSolver = Literal["piqp", "piqp-casadi", "hpipm", "osqp"]
 BACKENDS: tuple[str, ...] = get_args(Backend)
 QP_SOLVERS: tuple[str, ...] = get_args(QpSolver)
