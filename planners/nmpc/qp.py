@@ -144,14 +144,15 @@ def _row_values(
 
 def _bound_free_rows(
     a: np.ndarray, lba: np.ndarray, uba: np.ndarray, a_rows: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows with both bounds infinite become zero rows with bounds ±1."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rows with both bounds infinite become zero rows with bounds ±1; also returns which
+    rows those are (``free``: no bound at all)."""
     free = np.isneginf(lba) & np.isposinf(uba)
     if not free.any():
-        return a, lba, uba
+        return a, lba, uba, free
     a = a.copy()
     a[free[a_rows]] = 0.0
-    return a, np.where(free, -1.0, lba), np.where(free, 1.0, uba)
+    return a, np.where(free, -1.0, lba), np.where(free, 1.0, uba), free
 
 
 class ConicQP:
@@ -184,7 +185,7 @@ class ConicQP:
         self._qp = ca.conic("raltper_rti_qp", plugin, {"h": h_sp, "a": a_sp}, opts)
 
     def solve(self, qp: QPData) -> Step | None:
-        a, lba, uba = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
+        a, lba, uba, _ = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
         lbx, ubx = qp.lbx, qp.ubx
         big = self._bound
         if big is not None:
@@ -321,19 +322,19 @@ class BlockShape:
         eq_r = eq[self.rows]
         empty = np.all(free[self.rows], axis=1)
         usable = ~np.any(col_bad[self.cols], axis=1)
+        idle = empty & usable
         if self.eq is None:  # the pattern of a block in use
             used = np.flatnonzero(~empty & eq_r.any(axis=1))
             if len(used):
                 self.eq = eq_r[used[0]].copy()
         if self.eq is None:
-            return empty & usable, empty & usable
+            return idle, idle.copy()
         m = margin[self.rows]
         # the rows on λ alone need only hold at d = 0; the others set the distance
         lam_rows = self.lam_only & ~eq_r
         nearest = np.where(eq_r | lam_rows, np.inf, m).min(axis=1)
         wrong = (eq_r != self.eq) | (lam_rows & (m < -tol))
         ok = usable & ~empty & ~np.any(wrong, axis=1)
-        idle = empty & usable
         return idle | (ok & (nearest >= screen)), idle | (ok & (nearest >= 0.5 * screen))
 
     def complete(
@@ -609,10 +610,9 @@ class PiqpQP:
         return rows, cols
 
     def solve(self, qp: QPData) -> Step | None:
-        a, lba, uba = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
+        a, lba, uba, free = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)
         eq = lba == uba
         margin = np.minimum(-lba, uba)  # at d = 0; inf for a row with no bound
-        free = np.isneginf(qp.lba) & np.isposinf(qp.uba)  # rows with no bound at all
         far = self._far_blocks(qp, eq, margin, free) if self.shapes else []
         rows_out, cols = self._left_out(far)
         kept = self._rows_to_keep(qp, eq, margin, rows_out)

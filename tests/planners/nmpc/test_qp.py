@@ -382,7 +382,7 @@ def test_a_completed_far_block_meets_every_row_and_bound_of_its_block(
     assert isinstance(backend, SqpRtiBackend)
     q = qps[which % len(qps)]
     solver = PiqpQP(backend._h_sp, backend._a_sp, 0.3, prob.distance_blocks())
-    a, lba, uba = qp_module._bound_free_rows(q.a, q.lba, q.uba, solver._a_rows)
+    a, lba, uba, free = qp_module._bound_free_rows(q.a, q.lba, q.uba, solver._a_rows)
     eq = lba == uba
     tol = qp_module.PIQP_SETTINGS["eps_abs"]
     duals = np.zeros(solver.n, dtype=bool)
@@ -395,7 +395,6 @@ def test_a_completed_far_block_meets_every_row_and_bound_of_its_block(
     margin = np.minimum(-lba, uba)
     accepted = 0
     for shape in solver.shapes:
-        free = np.isneginf(q.lba) & np.isposinf(q.uba)
         shape.far(eq, margin, np.zeros(solver.n, dtype=bool), free, 0.3, tol)  # the pattern
         sel = np.arange(len(shape.rows))
         ok = shape.complete(sel, a, lba, uba, ad, q, d, free)
