@@ -61,7 +61,8 @@ RISK_POLICIES = tuple(
 )
 #: the planner's counts reported as columns beside solves / failures / fallbacks / stalls /
 #: replans / cap_hits (``policy.stats()``; 0 for policies that do not count them)
-PLANNER_COUNTS = ("waits", "contingencies", "unverified", "reseeds", "interventions", "dropouts")
+PLANNER_COUNTS: tuple[str, ...] = ("waits", "contingencies", "unverified", "reseeds")
+PLANNER_COUNTS += ("reseed_waits", "interventions", "dropouts")
 #: columns that measure time on the machine: they differ between runs of the same seeds.
 #: ``solve_ms_*``: the solver's own time per solve (``last_info["solve_ms"]``, MPC policies);
 #: ``compute_ms_*``: wall time of each ``predict`` call, any policy; ``wall_s``: the episode.
@@ -115,6 +116,7 @@ CSV_COLUMNS = (
     "contingencies",
     "unverified",
     "reseeds",
+    "reseed_waits",
     "interventions",
     "dropouts",
     "iterations_mean",
@@ -134,7 +136,7 @@ INT_COLUMNS: tuple[str, ...] = ("seed", "steps", "lane_departures", "offroad_ste
 INT_COLUMNS += ("lon_jerk_violations", "jerk_violations", "solves", "solver_failures")
 INT_COLUMNS += ("fallbacks", "stalls", "replans", "cap_hits", "iterations_total")
 INT_COLUMNS += ("waits", "contingencies", "unverified", "reseeds", "interventions")
-INT_COLUMNS += ("dropouts",)
+INT_COLUMNS += ("reseed_waits", "dropouts")
 INT_COLUMNS += ("policy_calls", "busy_steps", "deadline_misses")
 
 

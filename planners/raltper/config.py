@@ -96,7 +96,8 @@ class RaltperConfig(LayeredConfig):
     #: with ``contingency``: a solve without a feasible plan is solved once more, cold, from
     #: the verified contingency from the current state (a trajectory that meets the risk
     #: constraints; docs/math.md 8), and that plan runs as the cycle's own when it is
-    #: feasible; the re-solves that found one are counted as ``reseeds``
+    #: feasible; the re-solves that found one are counted as ``reseeds`` (and those whose
+    #: plan was then declined as a wait also as ``reseed_waits``)
     reseed: bool = True
     #: steps the contingency is checked over (beyond the horizon the predictions are
     #: extrapolated); None = 2 N, long enough to cover a whole pass beside a walker

@@ -60,6 +60,7 @@ STATS_KEYS = (
     "unverified",  # plans run although no braking contingency could be verified
     "check_failures",  # solved plans the exact-geometry check rejected
     "reseeds",  # failed solves re-solved from the verified contingency into a feasible plan
+    "reseed_waits",  # of the reseeds, those declined as a wait (the rest ran as the plan)
     "cap_hits",  # solves the CPU safety cap stopped
     "stalls",  # progress-watchdog stalls
     "replans",  # Hybrid A* searches
@@ -513,11 +514,12 @@ class RaltperPlanner:
             now, _ = self._verified(
                 x0, [*heads, ("brake", nothing), *self._evasive], obstacles, start_is_step=False
             )
+        reseeded = False
         if now is not None and not feasible and cfg.reseed:
             # a trajectory that meets the constraints exists: solve again from it
             again = self._solve_from(x0, now, res)
             if self._passes(again, obstacles):
-                res, feasible = again, True
+                res, feasible, reseeded = again, True, True
                 self.stats["reseeds"] += 1
                 self._prev, self._seed_from_path = res, False
                 after, first = self._after(res, obstacles)
@@ -531,6 +533,7 @@ class RaltperPlanner:
                 )
         if now is not None:
             self.stats["waits" if feasible else "contingencies"] += 1
+            self.stats["reseed_waits"] += int(reseeded)
             self.stats["fallbacks"] += int(not feasible)
             self._stored = Contingency(now.kind, now.states, now.controls[1:], True)
             return res, now.controls[0], np.vstack([x0, now.states]), now.controls, "contingency"

@@ -351,12 +351,16 @@ def test_a_walker_faster_than_half_the_reverse_bound_is_escaped_at_full_reverse(
     env.close()
 
 
-@pytest.mark.parametrize("reseed", [True, False])
-def test_a_failed_solve_is_solved_again_from_the_verified_contingency(reseed: bool) -> None:
+@pytest.mark.parametrize(("reseed", "declined"), [(True, False), (True, True), (False, False)])
+def test_a_failed_solve_is_solved_again_from_the_verified_contingency(
+    reseed: bool, declined: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Paper lane, 1 s in: the solver's answer is replaced by a failed one, while braking
     from the current state verifies. With ``reseed`` the NLP is solved again, cold, from the
     braking contingency, and its plan (no slack, the exact check passes) runs as a plan, not
-    a fallback; without it the braking contingency runs (a fallback)."""
+    a fallback; without it the braking contingency runs (a fallback). ``declined``: no
+    contingency after the re-solved plan verifies (forced), so the plan is declined as a wait
+    — the contingency runs, counted as a reseed, a wait and a reseed wait, not a fallback."""
     from planners import RaltperConfig
     from planners.raltper.reference import local_target
 
@@ -373,11 +377,32 @@ def test_a_failed_solve_is_solved_again_from_the_verified_contingency(reseed: bo
     obstacles = planner.obstacles.update(obs, planner.N, planner.M)
     planner._solve(x0, target, obstacles)  # this cycle's NLP (its inputs are kept)
     before = dict(planner.stats)
+    if declined:
+        monkeypatch.setattr(planner, "_after", lambda res, obstacles: (None, None))
     res, u, states, _, decision = planner._decide(x0, _failed_solve(planner.N), obstacles)
-    counted = {k: planner.stats[k] - before[k] for k in ("failures", "fallbacks", "reseeds")}
-    if reseed:
+    keys = ("failures", "fallbacks", "reseeds", "reseed_waits", "waits")
+    counted = {k: planner.stats[k] - before[k] for k in keys}
+    if declined:
+        assert decision == "contingency"
+        assert counted == {
+            "failures": 1,
+            "fallbacks": 0,
+            "reseeds": 1,
+            "reseed_waits": 1,
+            "waits": 1,
+        }
+        assert planner._prev is res and res.feasible  # the next solve starts from the plan
+        assert planner._stored is not None and planner._stored.verified
+        np.testing.assert_allclose(states[1:2], planner.model.step(x0, u, planner.dt)[None])
+    elif reseed:
         assert decision == "plan"
-        assert counted == {"failures": 1, "fallbacks": 0, "reseeds": 1}
+        assert counted == {
+            "failures": 1,
+            "fallbacks": 0,
+            "reseeds": 1,
+            "reseed_waits": 0,
+            "waits": 0,
+        }
         assert res.feasible and res.slack <= 1e-4
         assert planner.safety.check(res.states[1:], obstacles).ok
         np.testing.assert_allclose(states, res.states)
@@ -385,7 +410,13 @@ def test_a_failed_solve_is_solved_again_from_the_verified_contingency(reseed: bo
         assert planner._prev is res  # the next solve is warm-started from it
     else:
         assert decision == "contingency"
-        assert counted == {"failures": 1, "fallbacks": 1, "reseeds": 0}
+        assert counted == {
+            "failures": 1,
+            "fallbacks": 1,
+            "reseeds": 0,
+            "reseed_waits": 0,
+            "waits": 0,
+        }
         assert planner._stored is not None and planner._stored.verified
         np.testing.assert_allclose(states[1:2], planner.model.step(x0, u, planner.dt)[None])
     env.close()
