@@ -351,9 +351,20 @@ def test_a_walker_faster_than_half_the_reverse_bound_is_escaped_at_full_reverse(
     env.close()
 
 
-@pytest.mark.parametrize(("reseed", "declined"), [(True, False), (True, True), (False, False)])
+#: the counts a failed solve adds: failures, fallbacks, reseeds, reseed_waits, waits
+_RESEED_KEYS = ("failures", "fallbacks", "reseeds", "reseed_waits", "waits")
+
+
+@pytest.mark.parametrize(
+    ("reseed", "declined", "counts"),
+    [
+        (True, False, (1, 0, 1, 0, 0)),
+        (True, True, (1, 0, 1, 1, 1)),
+        (False, False, (1, 1, 0, 0, 0)),
+    ],
+)
 def test_a_failed_solve_is_solved_again_from_the_verified_contingency(
-    reseed: bool, declined: bool, monkeypatch: pytest.MonkeyPatch
+    reseed: bool, declined: bool, counts: tuple[int, ...], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Paper lane, 1 s in: the solver's answer is replaced by a failed one, while braking
     from the current state verifies. With ``reseed`` the NLP is solved again, cold, from the
@@ -380,29 +391,15 @@ def test_a_failed_solve_is_solved_again_from_the_verified_contingency(
     if declined:
         monkeypatch.setattr(planner, "_after", lambda res, obstacles: (None, None))
     res, u, states, _, decision = planner._decide(x0, _failed_solve(planner.N), obstacles)
-    keys = ("failures", "fallbacks", "reseeds", "reseed_waits", "waits")
-    counted = {k: planner.stats[k] - before[k] for k in keys}
+    counted = tuple(planner.stats[k] - before[k] for k in _RESEED_KEYS)
+    assert counted == counts, dict(zip(_RESEED_KEYS, counted, strict=True))
     if declined:
         assert decision == "contingency"
-        assert counted == {
-            "failures": 1,
-            "fallbacks": 0,
-            "reseeds": 1,
-            "reseed_waits": 1,
-            "waits": 1,
-        }
         assert planner._prev is res and res.feasible  # the next solve starts from the plan
         assert planner._stored is not None and planner._stored.verified
         np.testing.assert_allclose(states[1:2], planner.model.step(x0, u, planner.dt)[None])
     elif reseed:
         assert decision == "plan"
-        assert counted == {
-            "failures": 1,
-            "fallbacks": 0,
-            "reseeds": 1,
-            "reseed_waits": 0,
-            "waits": 0,
-        }
         assert res.feasible and res.slack <= 1e-4
         assert planner.safety.check(res.states[1:], obstacles).ok
         np.testing.assert_allclose(states, res.states)
@@ -410,13 +407,6 @@ def test_a_failed_solve_is_solved_again_from_the_verified_contingency(
         assert planner._prev is res  # the next solve is warm-started from it
     else:
         assert decision == "contingency"
-        assert counted == {
-            "failures": 1,
-            "fallbacks": 1,
-            "reseeds": 0,
-            "reseed_waits": 0,
-            "waits": 0,
-        }
         assert planner._stored is not None and planner._stored.verified
         np.testing.assert_allclose(states[1:2], planner.model.step(x0, u, planner.dt)[None])
     env.close()
