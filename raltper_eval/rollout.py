@@ -61,8 +61,15 @@ RISK_POLICIES = tuple(
 )
 #: the planner's counts reported as columns beside solves / failures / fallbacks / stalls /
 #: replans / cap_hits (``policy.stats()``; 0 for policies that do not count them)
-PLANNER_COUNTS: tuple[str, ...] = ("waits", "contingencies", "unverified", "reseeds")
-PLANNER_COUNTS += ("reseed_waits", "interventions", "dropouts")
+PLANNER_COUNTS = (
+    "waits",
+    "contingencies",
+    "unverified",
+    "reseeds",
+    "reseed_waits",
+    "interventions",
+    "dropouts",
+)
 #: columns that measure time on the machine: they differ between runs of the same seeds.
 #: ``solve_ms_*``: the solver's own time per solve (``last_info["solve_ms"]``, MPC policies);
 #: ``compute_ms_*``: wall time of each ``predict`` call, any policy; ``wall_s``: the episode.
@@ -112,13 +119,7 @@ CSV_COLUMNS = (
     "stalls",
     "replans",
     "cap_hits",
-    "waits",
-    "contingencies",
-    "unverified",
-    "reseeds",
-    "reseed_waits",
-    "interventions",
-    "dropouts",
+    *PLANNER_COUNTS,
     "iterations_mean",
     "iterations_total",
     "solver_statuses",
@@ -135,8 +136,7 @@ BOOL_COLUMNS: tuple[str, ...] = ("success", "collision", "offroad", "terminated"
 INT_COLUMNS: tuple[str, ...] = ("seed", "steps", "lane_departures", "offroad_steps")
 INT_COLUMNS += ("lon_jerk_violations", "jerk_violations", "solves", "solver_failures")
 INT_COLUMNS += ("fallbacks", "stalls", "replans", "cap_hits", "iterations_total")
-INT_COLUMNS += ("waits", "contingencies", "unverified", "reseeds", "interventions")
-INT_COLUMNS += ("reseed_waits", "dropouts")
+INT_COLUMNS += PLANNER_COUNTS
 INT_COLUMNS += ("policy_calls", "busy_steps", "deadline_misses")
 
 

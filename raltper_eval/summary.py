@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from raltper_eval.rollout import PLANNER_COUNTS
 from raltper_gym.metrics import clopper_pearson
 
 __all__ = ["API_KEYS", "POLICY_KEYS", "TOP_KEYS", "percentile", "policy_summary", "summarize"]
@@ -64,13 +65,7 @@ POLICY_KEYS = (
     "stalls",
     "cap_hits",
     "cap_hit_rate",
-    "waits",
-    "contingencies",
-    "unverified",
-    "reseeds",
-    "reseed_waits",
-    "interventions",
-    "dropouts",
+    *PLANNER_COUNTS,
     "deadline_misses",
     "deadline_miss_rate",
     "solver_statuses",
@@ -201,8 +196,7 @@ def policy_summary(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "stalls": total("stalls"),
         "cap_hits": total("cap_hits"),
         "cap_hit_rate": _rate(total("cap_hits"), total("solves")) if has_solver else math.nan,
-        **{key: total(key) for key in ("waits", "contingencies", "unverified", "reseeds")},
-        **{key: total(key) for key in ("reseed_waits", "interventions", "dropouts")},
+        **{key: total(key) for key in PLANNER_COUNTS},
         "deadline_misses": misses,
         "deadline_miss_rate": misses / calls if calls else math.nan,
         "solver_statuses": dict(sorted(statuses.items())),
