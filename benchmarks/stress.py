@@ -3,8 +3,9 @@
 For every scenario of the suite (and the paper lane for reference) this evaluates ``raltper``
 with ``RaltperConfig(risk_budget=β)`` and ``nominal-margin`` on the same seeds (the harness:
 identical worlds, process executor, resumable per scenario under ``--out``), then prints one
-markdown table: success and collision rates with 95 % Clopper–Pearson intervals, fallbacks and
-CPU-cap hits per step, waits (plans declined for want of a verified contingency), and whether
+markdown table: success and collision rates with 95 % Clopper–Pearson intervals, fallbacks per
+step and by what ran (verified contingencies, soft plans, braking, unverified continuations),
+CPU-cap hits per solve, waits (plans declined for want of a verified contingency), and whether
 RALTPER dominates, is dominated by, or trades off against ``nominal-margin`` in
 (collision rate, success rate).
 
@@ -30,6 +31,8 @@ SUITE = (
     "RaltperOpenAreaDynamic-v0",
 )
 POLICIES = ("raltper", "nominal-margin")
+#: the fallbacks by what ran (they sum to ``fallbacks``)
+_KINDS = ("contingencies", "soft_plans", "brakes", "continuations")
 
 
 def _cell(s: dict[str, Any], key: str) -> str:
@@ -88,15 +91,17 @@ def main(argv: list[str] | None = None) -> None:
     print(f"\n{args.episodes} seeds from {args.seed}; raltper with risk_budget = {args.budget}\n")
     print(
         "| scenario | policy | success [95% CI] | collision [95% CI] | fallbacks / step | "
-        "cap hits / solve | waits | vs nominal-margin |"
+        "contingency / soft / brake / continuation | cap hits / solve | waits | "
+        "vs nominal-margin |"
     )
-    print("|---|---|---|---|---:|---:|---:|---|")
+    print("|---|---|---|---|---:|---|---:|---:|---|")
     for env_id, ours, other, _ in rows:
         for name, s in (("raltper", ours), ("nominal-margin", other)):
             relation = _relation(ours, other) if name == "raltper" else ""
             print(
                 f"| {env_id} | {name} | {_cell(s, 'success_rate')} | "
                 f"{_cell(s, 'collision_rate')} | {s['fallback_rate']:.4f} | "
+                f"{' / '.join(str(s[k]) for k in _KINDS)} | "
                 f"{s['cap_hit_rate']:.4f} | {s['waits']} | {relation} |"
             )
     (out / "stress.json").write_text(

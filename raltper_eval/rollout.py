@@ -64,6 +64,9 @@ RISK_POLICIES = tuple(
 PLANNER_COUNTS = (
     "waits",
     "contingencies",
+    "soft_plans",
+    "brakes",
+    "continuations",
     "unverified",
     "reseeds",
     "reseed_waits",

@@ -55,7 +55,10 @@ STATS_KEYS = (
     "solves",  # NMPC solves
     "failures",  # solves without a feasible plan (slack, solver failure or exact check)
     "fallbacks",  # steps that ran something else than a solved plan after a failure
-    "contingencies",  # steps that ran the verified braking contingency
+    "contingencies",  # fallbacks that ran a verified contingency
+    "soft_plans",  # fallbacks that ran the soft NLP's plan (nothing verified; slack > 0)
+    "brakes",  # fallbacks that braked (nothing verified, braking ranked first)
+    "continuations",  # fallbacks that ran an unverified kept, backing-off or evasive one
     "waits",  # feasible plans declined: braking from their next state was not verified
     "unverified",  # plans run although no braking contingency could be verified
     "check_failures",  # solved plans the exact-geometry check rejected
@@ -68,6 +71,8 @@ STATS_KEYS = (
     "interventions",  # proposals (safety-filter mode) replaced by a solved plan
 )
 
+#: the count of each unverified fallback decision (with ``contingencies``, the fallbacks)
+_FALLBACK_COUNTS = {"soft": "soft_plans", "brake": "brakes", "continuation": "continuations"}
 
 # ------------------------------------------------------------------------------- problem cache
 _PROBLEMS: dict[tuple[Any, ...], NMPCProblem] = {}
@@ -561,6 +566,7 @@ class RaltperPlanner:
                 best, best_score = option, score
         kind, states, controls = best
         decision = kind if kind in ("soft", "brake") else "continuation"
+        self.stats[_FALLBACK_COUNTS[decision]] += 1
         if kind != "soft":
             self._stored = Contingency(kind, states, controls[1:], False)
         return res, model.clip_control(controls[0]), np.vstack([x0, states]), controls, decision
@@ -681,6 +687,7 @@ class RaltperPlanner:
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Brake without solving: the scenario admits no plan for this footprint."""
         self.stats["fallbacks"] += 1
+        self.stats["brakes"] += 1
         u = self.model.stopping_control(x0, self.dt)
         plan = np.array([x0, self.model.step(x0, u, self.dt)])
         info = self._info(

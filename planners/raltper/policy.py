@@ -192,6 +192,6 @@ class RaltperPolicy(PerEnvPolicy):
             )
 
     def stats(self) -> list[dict[str, int]]:
-        """Counts per env: solves, solver failures, fallbacks, stalls, Hybrid A* searches,
-        CPU-cap hits, contingencies run."""
+        """Counts per env (:data:`~planners.raltper.planner.STATS_KEYS`): solves, solver
+        failures, fallbacks and what they ran, stalls, Hybrid A* searches, CPU-cap hits."""
         return [dict(p.stats) if p is not None else {} for p in self._planners]

@@ -410,3 +410,46 @@ def test_a_failed_solve_is_solved_again_from_the_verified_contingency(
         assert planner._stored is not None and planner._stored.verified
         np.testing.assert_allclose(states[1:2], planner.model.step(x0, u, planner.dt)[None])
     env.close()
+
+
+#: the count of each fallback decision (``last_info["decision"]`` of a fallback step)
+_FALLBACK_KINDS = {
+    "contingency": "contingencies",
+    "soft": "soft_plans",
+    "brake": "brakes",
+    "continuation": "continuations",
+}
+
+
+@pytest.mark.slow
+def test_the_fallbacks_are_counted_by_what_ran() -> None:
+    """A stop-and-go walker who turns back beside the ego (LaneErratic, seed 19, β = 0.05,
+    the first 45 steps): a step that adds a fallback adds one to the count of the decision
+    that ran — a verified contingency, the soft plan, braking or an unverified continuation
+    — and to no other; a step without one (a plan, or a wait: a declined plan whose verified
+    contingency runs) adds to none, so the four counts sum to ``fallbacks``; this stretch
+    has fallbacks of at least two kinds."""
+    from planners import RaltperConfig
+
+    env = gym.make("RaltperLaneErratic-v0")
+    policy = RaltperPolicy.from_env(env, RaltperConfig(risk_budget=0.05))
+    obs, _ = env.reset(seed=19)
+    keys = list(_FALLBACK_KINDS.values())
+    before = policy.stats()[0]
+    for _ in range(45):
+        action, _ = policy.predict(obs)
+        info, stats = policy.last_info[0], policy.stats()[0]
+        added = {key: stats[key] - before.get(key, 0) for key in ("fallbacks", *keys)}
+        expected = dict.fromkeys(keys, 0)
+        if added["fallbacks"]:
+            assert added["fallbacks"] == 1 and info["fallback"]
+            expected[_FALLBACK_KINDS[info["decision"]]] = 1
+        assert {key: added[key] for key in keys} == expected, (info["decision"], added)
+        before = stats
+        obs, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            break
+    stats = policy.stats()[0]
+    assert sum(stats[key] for key in keys) == stats["fallbacks"]
+    assert sum(stats[key] > 0 for key in keys) >= 2, stats
+    env.close()
