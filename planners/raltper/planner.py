@@ -57,7 +57,8 @@ STATS_KEYS = (
     "fallbacks",  # steps that ran something else than a solved plan after a failure
     "contingencies",  # fallbacks that ran a verified contingency
     "soft_plans",  # fallbacks that ran the soft NLP's plan (nothing verified; slack > 0)
-    "brakes",  # fallbacks that braked (nothing verified, braking ranked first)
+    "brakes",  # fallbacks that braked (nothing verified and braking ranked first, or no
+    # plan exists for the footprint)
     "continuations",  # fallbacks that ran an unverified kept, backing-off or evasive one
     "waits",  # feasible plans declined: braking from their next state was not verified
     "unverified",  # plans run although no braking contingency could be verified
