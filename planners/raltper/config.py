@@ -84,6 +84,13 @@ class RaltperConfig(LayeredConfig):
     reference_speed: float | None = None  #: speed along the Hybrid A* path (m/s); None = 0.8 v_max
     stall_time_s: float = 3.0  #: no progress for this long ⇒ stall (s)
     stall_progress_m: float = 0.3  #: progress needed within stall_time_s (m)
+    #: after a stall, the path searches (a map with static obstacles) keep clear of the
+    #: pedestrians then standing — those predicted to stay within their risk radius
+    #: d_min + κ σ over the horizon (σ at mid-horizon) — as disks of that radius (plus their
+    #: predicted creep to mid-horizon), so that a walker who stopped in a gap is driven
+    #: around, not waited for; a search that finds no path around them searches the static
+    #: map alone (docs/math.md 6). False: the static map only
+    stall_avoidance: bool = True
     #: end the Hybrid A* path with a straight approach this long (m) into a goal pose
     #: ``(x, y, θ)`` along θ (0: search to the goal itself). A car-like body whose reference
     #: point slips in a turn (highway-env's centre) is ``β`` off the path's tangent on an arc,

@@ -39,7 +39,7 @@ from planners.raltper.tracking import CycleObstacles, ObstacleTracks
 from planners.risk import allocate_alpha, check_alpha
 from raltper_gym.dynamics import DifferentialDrive, VehicleModel
 from raltper_gym.envs.observation import EGO, GOAL
-from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, wrap_angle
+from raltper_gym.geometry import Disk, Ellipse, Polygon, Shape, point_distance, wrap_angle
 from raltper_gym.scenarios import Scenario
 
 __all__ = ["STATS_KEYS", "RaltperPlanner"]
@@ -299,11 +299,52 @@ class RaltperPlanner:
             self.stats["stalls"] += 1
             self._seed_from_path = True
             self.reference.path = None
+            if self.config.stall_avoidance:
+                self.reference.keep_clear(self._standing_disks(x0, obstacles))
         info = self._info(res, obstacles, plan, controls, decision, stalled=stalled)
         info["intervened"] = proposal is not None
         self._t += self.dt
         self.last_info = info
         return u, info
+
+    def _standing_disks(self, x0: np.ndarray, obstacles: CycleObstacles) -> list[Ellipse]:
+        """The standing pedestrians as disks for the path search after a stall
+        (``RaltperConfig.stall_avoidance``): a pedestrian is standing when its predicted
+        motion over the horizon stays within its risk radius ``r = d_min + κ σ`` (``σ`` the
+        largest standard deviation of its mid-horizon prediction: the risk region a pass
+        beside it meets) — a tracker's velocity estimate lags a stop, so a walker who
+        stopped is predicted to creep on for a while. Its disk is centred at its current
+        estimate, of radius ``r`` plus its predicted motion to mid-horizon (the creep stays
+        inside), at most the room between it and the ego's footprint less the search's
+        collision margin and 0.1 m (the search starts from the ego); one with less room than
+        ``d_min`` is left out. Empty for cars and on a map without static obstacles (no
+        search)."""
+        if (
+            not self.config.stall_avoidance
+            or self.dynamic_shape != "disk"
+            or not self.scenario.static_obstacles
+        ):
+            return []
+        body = self.footprint.transformed(x0[:3])
+        margin = self.config.astar.collision_margin + 0.1
+        disks: list[Ellipse] = []
+        for means, covs, d_min in zip(
+            obstacles.means, obstacles.covs, obstacles.d_min, strict=True
+        ):
+            rows = len(means)
+            if rows < 2:
+                continue
+            here = means[0] - (means[1] - means[0])  # before step 1
+            sigma = math.sqrt(max(float(np.linalg.eigvalsh(covs[rows // 2])[-1]), 0.0))
+            risk = float(d_min) + obstacles.kappa * sigma
+            if float(np.hypot(*(means[-1] - here))) > risk:
+                continue  # walking: its prediction leaves its risk region
+            creep = float(np.hypot(*(means[rows // 2] - here)))
+            room = point_distance(body, here) - margin
+            radius = min(risk + creep, room)
+            if radius > float(d_min):
+                disks.append(Ellipse(np.asarray(here, dtype=float), radius**2 * np.eye(2)))
+        return disks
 
     def _keep_proposal(
         self, x0: np.ndarray, proposal: np.ndarray, obstacles: CycleObstacles

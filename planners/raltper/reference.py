@@ -15,7 +15,7 @@ import numpy as np
 from planners.hybrid_astar import HybridAStar
 from planners.raltper.config import RaltperConfig
 from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
-from raltper_gym.geometry import Polygon
+from raltper_gym.geometry import Ellipse, Polygon
 from raltper_gym.scenarios import Scenario
 
 __all__ = ["ReferencePath", "local_target", "unwrap_from"]
@@ -72,6 +72,9 @@ class ReferencePath:
         self._plan_footprint = plan_footprint
         self.N, self.dt = int(horizon), float(dt)
         self._astar_instance: HybridAStar | None = None
+        self._avoiding_instance: HybridAStar | None = None
+        #: disks the searches keep clear of besides the static obstacles (:meth:`keep_clear`)
+        self.avoid: tuple[Ellipse, ...] = ()
         self.path: np.ndarray | None = None
         self.searches = 0
 
@@ -83,6 +86,15 @@ class ReferencePath:
             self._astar_instance = HybridAStar.from_scenario(sc, self.config.astar)
         return self._astar_instance
 
+    def keep_clear(self, disks: list[Ellipse] | tuple[Ellipse, ...]) -> None:
+        """Make the next searches keep clear of ``disks`` as well (e.g. the pedestrians that
+        stood in the way at a stall, :class:`~planners.raltper.planner.RaltperPlanner`): a
+        search first looks for a path around them and the static obstacles, and only when
+        there is none for one around the static obstacles alone. Empty: the static ones
+        only. Applies where the path is searched (a map with static obstacles)."""
+        self.avoid = tuple(disks)
+        self._avoiding_instance = None
+
     def search(self, pose: np.ndarray) -> np.ndarray:
         """Search the path from ``pose`` (a straight line to the goal on an empty map or when
         no path exists, which keeps the NMPC well posed; it brakes if blocked)."""
@@ -92,22 +104,46 @@ class ReferencePath:
 
     def _search(self, pose: np.ndarray) -> np.ndarray:
         if self.scenario.static_obstacles:
-            start = [float(v) for v in pose[:3]]
-            approach = self._approach_path(pose)
-            if approach is not None:
-                res = self.astar.plan(start, [float(v) for v in approach[0]])
-                if res.success and len(res.path) >= 2:
-                    return np.vstack([np.asarray(res.path, dtype=float), approach[1:]])
-            res = self.astar.plan(start, [float(v) for v in self.scenario.goal])
-            if res.success and len(res.path) >= 2:
-                return np.asarray(res.path, dtype=float)
+            if self.avoid:
+                path = self._search_with(self._avoiding(), pose)
+                if path is not None:
+                    return path
+            path = self._search_with(self.astar, pose)
+            if path is not None:
+                return path
         g = np.asarray(self.scenario.goal, dtype=float)
         n = max(2, int(np.hypot(*(g[:2] - pose[:2])) / 0.1))
         xy = np.linspace(pose[:2], g[:2], n)
         th = np.full(n, math.atan2(g[1] - pose[1], g[0] - pose[0]))
         return np.column_stack((xy, th))
 
-    def _approach_path(self, pose: np.ndarray) -> np.ndarray | None:
+    def _avoiding(self) -> HybridAStar:
+        """The Hybrid A* of the static obstacles and the :attr:`avoid` disks."""
+        if self._avoiding_instance is None:
+            sc = self.scenario
+            self._avoiding_instance = HybridAStar(
+                self._plan_footprint,
+                [*sc.static_obstacles, *self.avoid],
+                sc.drivable,
+                self.config.astar,
+            )
+        return self._avoiding_instance
+
+    def _search_with(self, astar: HybridAStar, pose: np.ndarray) -> np.ndarray | None:
+        """``astar``'s path from ``pose`` to the goal (through its approach, if one is set and
+        free), or None when it finds none."""
+        start = [float(v) for v in pose[:3]]
+        approach = self._approach_path(astar, pose)
+        if approach is not None:
+            res = astar.plan(start, [float(v) for v in approach[0]])
+            if res.success and len(res.path) >= 2:
+                return np.vstack([np.asarray(res.path, dtype=float), approach[1:]])
+        res = astar.plan(start, [float(v) for v in self.scenario.goal])
+        if res.success and len(res.path) >= 2:
+            return np.asarray(res.path, dtype=float)
+        return None
+
+    def _approach_path(self, astar: HybridAStar, pose: np.ndarray) -> np.ndarray | None:
         """The straight ``goal_approach_m`` into the goal pose (its first pose is where the
         search should end), or None: no approach set, no goal heading, the ego already on
         the approach line's last stretch, or the straight motion not free."""
@@ -120,7 +156,7 @@ class ReferencePath:
             return None
         pre = g[:2] - length * e
         step = self.config.astar.collision_step
-        if not self.astar.checker.motion_free(
+        if not astar.checker.motion_free(
             float(pre[0]), float(pre[1]), float(g[2]), 0.0, length, step
         ):
             return None
