@@ -35,7 +35,7 @@ from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PlanResult, Poly
 from planners.raltper.config import RaltperConfig
 from planners.raltper.reference import ReferencePath, local_target, unwrap_from
 from planners.raltper.safety import Contingency, ProgressWatchdog, SafetyCheck, continuation
-from planners.raltper.tracking import CycleObstacles, ObstacleTracks
+from planners.raltper.tracking import CycleObstacles, ObstacleTracks, estimate_now
 from planners.risk import allocate_alpha, check_alpha
 from raltper_gym.dynamics import DifferentialDrive, VehicleModel
 from raltper_gym.envs.observation import EGO, GOAL
@@ -299,8 +299,7 @@ class RaltperPlanner:
             self.stats["stalls"] += 1
             self._seed_from_path = True
             self.reference.path = None
-            if self.config.stall_avoidance:
-                self.reference.keep_clear(self._standing_disks(x0, obstacles))
+            self.reference.keep_clear(self._standing_disks(x0, obstacles))
         info = self._info(res, obstacles, plan, controls, decision, stalled=stalled)
         info["intervened"] = proposal is not None
         self._t += self.dt
@@ -334,7 +333,7 @@ class RaltperPlanner:
             rows = len(means)
             if rows < 2:
                 continue
-            here = means[0] - (means[1] - means[0])  # before step 1
+            here = estimate_now(means)
             sigma = math.sqrt(max(float(np.linalg.eigvalsh(covs[rows // 2])[-1]), 0.0))
             risk = float(d_min) + obstacles.kappa * sigma
             if float(np.hypot(*(means[-1] - here))) > risk:

@@ -8,6 +8,7 @@ far goal to a local target (Algorithm 1, "get local target").
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -86,7 +87,7 @@ class ReferencePath:
             self._astar_instance = HybridAStar.from_scenario(sc, self.config.astar)
         return self._astar_instance
 
-    def keep_clear(self, disks: list[Ellipse] | tuple[Ellipse, ...]) -> None:
+    def keep_clear(self, disks: Sequence[Ellipse]) -> None:
         """Make the next searches keep clear of ``disks`` as well (e.g. the pedestrians that
         stood in the way at a stall, :class:`~planners.raltper.planner.RaltperPlanner`): a
         search first looks for a path around them and the static obstacles, and only when

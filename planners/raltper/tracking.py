@@ -35,7 +35,7 @@ from raltper_gym.envs.observation import (
 from raltper_gym.geometry import Ellipse, Polygon
 from raltper_gym.scenarios import Scenario
 
-__all__ = ["CycleObstacles", "ObstacleTracks", "stop_hypothesis"]
+__all__ = ["CycleObstacles", "ObstacleTracks", "estimate_now", "stop_hypothesis"]
 
 #: the share of the uniform budget ``β / (N · n)`` an unreachable (step, obstacle) pair gets
 #: with ``budget_split="reachable"`` (docs/math.md 5)
@@ -270,7 +270,7 @@ class ObstacleTracks:
         area = self.scenario.drivable
         norms = np.hypot(area.A[:, 0], area.A[:, 1])
         # where the walk starts: the predicted position before step 1
-        start = _estimate_now(pred.means)
+        start = estimate_now(pred.means)
         out = (area.A @ start - area.b) / norms  # signed distance beyond each face
         face = int(np.argmax(out))
         if not 0.0 < out[face] <= cfg.intent_range:
@@ -299,7 +299,7 @@ class ObstacleTracks:
                 self._birth_options[i] = {"initial_heading": h, "initial_speed": v}
 
 
-def _estimate_now(means: np.ndarray) -> np.ndarray:
+def estimate_now(means: np.ndarray) -> np.ndarray:
     """The obstacle's current position as its prediction implies it: step 1 less one step of
     its predicted motion (step 1 itself for a one-step prediction)."""
     means = np.asarray(means, dtype=float)
@@ -315,7 +315,7 @@ def stop_hypothesis(means: np.ndarray, covs: np.ndarray, kappa: float, d_min: fl
     every row."""
     means = np.asarray(means, dtype=float)
     rows = len(means)
-    here = _estimate_now(means)
+    here = estimate_now(means)
     travel = means[-1] - means[-2] if rows > 1 else np.zeros(2)
     norm = float(np.hypot(*travel))
     if norm > 1e-9:
