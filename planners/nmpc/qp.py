@@ -31,6 +31,7 @@ both, as CasADi's PIQP plugin would make them, so that the two PIQP paths solve 
 
 from __future__ import annotations
 
+import copy
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -487,6 +488,7 @@ class PiqpQP:
         if self.shapes:
             self.name += " + far blocks"
         self._solver: Any = None
+        self._setup_args: tuple[Any, ...] | None = None  #: what the live solver was set up with
         self._eq: np.ndarray | None = None
         self._kept: np.ndarray | None = None  #: the inequality rows in the QP (screening)
         self._cols: np.ndarray | None = None  #: the columns in the QP (far blocks: not theirs)
@@ -514,19 +516,30 @@ class PiqpQP:
             by_shape.setdefault((len(b.rows), len(b.lam), len(b.mu)), []).append(b)
         return [BlockShape(bs, self._a_rows, self._a_cols, self.n) for bs in by_shape.values()]
 
-    # PIQP's solver is not copyable: a copy or an unpickled one sets up its own on its first QP
+    # PIQP's solver is not copyable: a copy or an unpickled one sets its own up again from the
+    # QP the original's was set up with, and so keeps that set-up's scaling on its updates
+    # (PIQP_PACKAGE_SETTINGS) and solves every later QP as the original does
     def __getstate__(self) -> dict[str, Any]:
-        return {
-            "h_sp": self._h_sp,
-            "a_sp": self._a_sp,
-            "screen": self.screen,
-            "blocks": self._blocks,
-        }
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_piqp", "_solver")}
+        return copy.deepcopy(state)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(  # type: ignore[misc]
-            state["h_sp"], state["a_sp"], state.get("screen"), state.get("blocks")
-        )
+        import piqp
+
+        self.__dict__.update(state)
+        self._piqp, self._solver = piqp, None
+        if self._setup_args is not None:
+            self._solver = self._new_solver(*self._setup_args)
+
+    def _new_solver(self, *args: Any) -> Any:
+        """A PIQP solver set up with ``args`` (``setup``'s), which are kept for copies."""
+        solver = self._piqp.SparseSolver()
+        solver.settings.verbose = False
+        for key, value in {**PIQP_SETTINGS, **PIQP_PACKAGE_SETTINGS}.items():
+            setattr(solver.settings, key, value)
+        solver.setup(*args)
+        self._setup_args = tuple(a.copy() for a in args)
+        return solver
 
     def _setup_pattern(self, eq: np.ndarray, kept: np.ndarray, cols: np.ndarray) -> None:
         """The equality rows ``eq`` as PIQP's ``A``, the inequality rows ``kept`` as ``G``,
@@ -555,7 +568,7 @@ class PiqpQP:
         upper = np.flatnonzero((hr <= hc) & cols[hr] & cols[hc])
         self._P, order = _csc(col_index[hr[upper]], col_index[hc[upper]], (nk, nk))
         self._p_take = upper[order]
-        self._solver = None
+        self._solver = self._setup_args = None
 
     def _far_blocks(
         self, qp: QPData, eq: np.ndarray, margin: np.ndarray, free: np.ndarray
@@ -675,12 +688,7 @@ class PiqpQP:
         g = np.asarray(qp.g, dtype=float).ravel()[ci]
         lbx, ubx = qp.lbx[ci], qp.ubx[ci]
         if self._solver is None:
-            solver = piqp.SparseSolver()
-            solver.settings.verbose = False
-            for key, value in {**PIQP_SETTINGS, **PIQP_PACKAGE_SETTINGS}.items():
-                setattr(solver.settings, key, value)
-            solver.setup(P, g, A, b, G, h_l, h_u, lbx, ubx)
-            self._solver = solver
+            self._solver = self._new_solver(P, g, A, b, G, h_l, h_u, lbx, ubx)
             self.counts["setups"] += 1
         else:
             self._solver.update(P=P, c=g, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=lbx, x_u=ubx)

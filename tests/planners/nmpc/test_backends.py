@@ -244,21 +244,27 @@ def test_sqp_rti_evaluates_its_functions_in_place() -> None:
 
 
 def test_an_sqp_rti_policy_survives_deepcopy() -> None:
-    """The in-place buffers and PIQP's solver are rebuilt in the copy, which then acts as the
-    original does (SB3-style code deep-copies policies)."""
+    """The in-place buffers and PIQP's solver are rebuilt in the copy (PIQP's from the QP the
+    original's was set up with, so with its scaling), which then acts as the original does
+    (SB3-style code deep-copies policies)."""
     import copy
 
     env = gym.make("RaltperLane-v0")
     cfg = RaltperConfig(nmpc=NMPCConfig(backend="sqp-rti", rti_hessian="gauss-newton"))
     policy = RaltperPolicy.from_env(env, cfg)
     obs, _ = env.reset(seed=0)
-    for _ in range(3):
+    # past the episode's first cycles, which fall back to IPOPT's cold solves here
+    for _ in range(8):
         action, _ = policy.predict(obs)
         obs, *_ = env.step(action)
     twin = copy.deepcopy(policy)
+    statuses = []
     for _ in range(3):
         a, _ = policy.predict(obs)
         b, _ = twin.predict(obs)
         np.testing.assert_allclose(a, b, atol=1e-9)
+        statuses.append(policy._planners[0].last_info["status"])
         obs, *_ = env.step(a)
     assert twin._planners[0] is not policy._planners[0]
+    # the compared cycles are real-time iterations: PIQP's solver copied, not IPOPT's
+    assert all(str(s).startswith("rti_") for s in statuses), statuses

@@ -264,19 +264,30 @@ def test_without_the_piqp_package_the_casadi_plugin_runs_with_a_warning(
 
 
 def test_a_pickled_piqp_solver_sets_itself_up_again() -> None:
+    """A copy sets its PIQP solver up from the QP the original's was set up with, so that it
+    keeps the same scaling on its updates and solves the later QPs exactly as the original;
+    an unused one has no solver to set up."""
+    import copy
     import pickle
 
-    prob, qps = _rti_qps(1)
+    prob, qps = _rti_qps(3)
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
-    direct = PiqpQP(backend._h_sp, backend._a_sp)
-    want = direct.solve(qps[0])
-    twin = pickle.loads(pickle.dumps(direct))
-    assert twin._solver is None
-    assert pickle.loads(pickle.dumps(PiqpQP(backend._h_sp, backend._a_sp, 0.5))).screen == 0.5
-    got = twin.solve(qps[0])
-    assert want is not None and got is not None
-    np.testing.assert_allclose(got[0], want[0], atol=1e-9)
+    unused = pickle.loads(pickle.dumps(PiqpQP(backend._h_sp, backend._a_sp, 0.5)))
+    assert unused.screen == 0.5 and unused._solver is None
+    for screen in (None, 0.3):
+        direct = PiqpQP(backend._h_sp, backend._a_sp, screen)
+        assert direct.solve(qps[0]) is not None
+        twins = [pickle.loads(pickle.dumps(direct)), copy.deepcopy(direct)]
+        assert all(t._solver is not None for t in twins)
+        for qp in qps[1:]:
+            want = direct.solve(qp)
+            assert want is not None
+            for twin in twins:
+                got = twin.solve(qp)
+                assert got is not None
+                for a, b in zip(got, want, strict=True):
+                    np.testing.assert_array_equal(a, b)
 
 
 # ------------------------------------------------------------------------- far blocks
