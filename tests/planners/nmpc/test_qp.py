@@ -266,7 +266,7 @@ def test_without_the_piqp_package_the_casadi_plugin_runs_with_a_warning(
 def test_a_pickled_piqp_solver_sets_itself_up_again() -> None:
     """A copy sets its PIQP solver up from the QP the original's was set up with, so that it
     keeps the same scaling on its updates and solves the later QPs exactly as the original;
-    an unused one has no solver to set up."""
+    an unused one has no solver to set up. With the screen and with the far blocks too."""
     import copy
     import pickle
 
@@ -275,12 +275,26 @@ def test_a_pickled_piqp_solver_sets_itself_up_again() -> None:
     assert isinstance(backend, SqpRtiBackend)
     unused = pickle.loads(pickle.dumps(PiqpQP(backend._h_sp, backend._a_sp, 0.5)))
     assert unused.screen == 0.5 and unused._solver is None
-    for screen in (None, 0.3):
-        direct = PiqpQP(backend._h_sp, backend._a_sp, screen)
-        assert direct.solve(qps[0]) is not None
+    crowd, crowd_qps = _crowd_qps(4)  # 50 distance blocks: the far blocks leave the QPs
+    cases = [
+        (PiqpQP(backend._h_sp, backend._a_sp, None), qps),
+        (PiqpQP(backend._h_sp, backend._a_sp, 0.3), qps),
+        (
+            PiqpQP(
+                crowd.backend._h_sp,  # type: ignore[attr-defined]
+                crowd.backend._a_sp,  # type: ignore[attr-defined]
+                0.3,
+                crowd.distance_blocks(),
+            ),
+            crowd_qps,
+        ),
+    ]
+    assert cases[2][0].shapes
+    for direct, seq in cases:
+        assert direct.solve(seq[0]) is not None
         twins = [pickle.loads(pickle.dumps(direct)), copy.deepcopy(direct)]
         assert all(t._solver is not None for t in twins)
-        for qp in qps[1:]:
+        for qp in seq[1:]:
             want = direct.solve(qp)
             assert want is not None
             for twin in twins:
