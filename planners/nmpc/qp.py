@@ -521,6 +521,7 @@ class PiqpQP:
     # (PIQP_PACKAGE_SETTINGS) and solves every later QP as the original does
     def __getstate__(self) -> dict[str, Any]:
         state = {k: v for k, v in self.__dict__.items() if k not in ("_piqp", "_solver")}
+        # deep, for a shallow copy too: the set-up's matrices are written in place on updates
         return copy.deepcopy(state)
 
     def __setstate__(self, state: dict[str, Any]) -> None:

@@ -83,9 +83,16 @@ class ReferencePath:
     def astar(self) -> HybridAStar:
         """The Hybrid A* of this scenario, built on first use (its grids cost ~10 ms)."""
         if self._astar_instance is None:
-            sc = replace(self.scenario, footprint=self._plan_footprint)
-            self._astar_instance = HybridAStar.from_scenario(sc, self.config.astar)
+            self._astar_instance = self._hybrid_astar()
         return self._astar_instance
+
+    def _hybrid_astar(self, extra: tuple[Ellipse, ...] = ()) -> HybridAStar:
+        """A Hybrid A* of the planning footprint among the static obstacles and ``extra``."""
+        sc = self.scenario
+        sc = replace(
+            sc, footprint=self._plan_footprint, static_obstacles=(*sc.static_obstacles, *extra)
+        )
+        return HybridAStar.from_scenario(sc, self.config.astar)
 
     def keep_clear(self, disks: Sequence[Ellipse]) -> None:
         """Make the next searches keep clear of ``disks`` as well (e.g. the pedestrians that
@@ -121,13 +128,7 @@ class ReferencePath:
     def _avoiding(self) -> HybridAStar:
         """The Hybrid A* of the static obstacles and the :attr:`avoid` disks."""
         if self._avoiding_instance is None:
-            sc = self.scenario
-            self._avoiding_instance = HybridAStar(
-                self._plan_footprint,
-                [*sc.static_obstacles, *self.avoid],
-                sc.drivable,
-                self.config.astar,
-            )
+            self._avoiding_instance = self._hybrid_astar(self.avoid)
         return self._avoiding_instance
 
     def _search_with(self, astar: HybridAStar, pose: np.ndarray) -> np.ndarray | None:
