@@ -14,6 +14,13 @@ distance ``≥ d_min``. Three obstacle kinds, stacked by a planner per obstacle 
       (A(t − μ_c) − b)ᵀλ − gᵀμ_B − κ sqrt(λᵀ A Σ Aᵀ λ + ε) ≥ d_min,
       ‖Aᵀλ‖² ≤ 1,  Gᵀμ_B + Rᵀ Aᵀ λ = 0,  λ, μ_B ≥ 0
 
+``unit_duals=True`` makes the norm rows equalities (``‖λ‖² = 1``, ``‖Aᵀλ‖² = 1``): the
+largest dual objective is then the *signed* distance (the gap between the two sets along λ,
+negative by the depth when they overlap) instead of its positive part, so that a slack on
+the distance side is the depth of the footprint in the (risk) region, not at most ``d_min``
+(docs/math.md 7). Every feasible pose stays feasible (a dual point with a positive
+objective, scaled to unit norm, keeps it at least as large).
+
 ``smooth=True`` replaces the square root by the pair ``s ≥ 0``, ``s² ≥ κ² λᵀΣλ`` with
 ``s = λᵀ(t − μ) − μ_Bᵀ g − d_min`` (docs/math.md 2), which needs no ε.
 
@@ -41,6 +48,7 @@ __all__ = [
     "dual_distance",
     "ellipse_block",
     "ellipse_dual_guess",
+    "footprint_duals",
     "polygon_block",
     "polygon_dual_guess",
     "rotation_casadi",
@@ -116,6 +124,7 @@ def ellipse_block(
     eps: float = DEFAULT_EPS,
     smooth: bool = False,
     slack: Any = 0.0,
+    unit_duals: bool = False,
 ) -> ConstraintBlock:
     """Constraints keeping the footprint at pose ``(t, θ)`` ``d_min`` away from an ellipse.
 
@@ -123,12 +132,13 @@ def ellipse_block(
     ``mean`` (2 × 1), ``cov`` (2 × 2, Σ; for a fixed ellipse its shape matrix with ``κ = 1``),
     ``kappa`` and ``d_min`` may be parameters. ``slack`` (m, a variable ≥ 0 of a soft
     problem) is added to the distance side: the bound becomes ``dist + slack ≥ d_min``.
+    ``unit_duals``: ``‖λ‖² = 1`` instead of ``≤ 1`` (the signed distance; module docstring).
     """
     block = ConstraintBlock()
     base = ca.dot(lam, t - mean) - ca.dot(mu, ca.DM(g)) + slack
     quad = ca.dot(lam, ca.mtimes(cov, lam))
     _risk_term(block, base, quad, kappa, d_min, eps, smooth)
-    block.add(ca.dot(lam, lam), -math.inf, 1.0)
+    block.add(ca.dot(lam, lam), 1.0 if unit_duals else -math.inf, 1.0)
     block.add(ca.mtimes(ca.DM(G).T, mu) + ca.mtimes(rotation_casadi(theta).T, lam), 0.0, 0.0)
     return block
 
@@ -150,13 +160,15 @@ def polygon_block(
     eps: float = DEFAULT_EPS,
     smooth: bool = False,
     slack: Any = 0.0,
+    unit_duals: bool = False,
 ) -> ConstraintBlock:
     """Constraints keeping the footprint ``d_min`` away from ``{o : A (o − center) ≤ b}``.
 
     ``lam`` (m_o × 1) and ``mu`` (m × 1) are decision variables, both bounded ≥ 0 by the
     caller. With ``cov`` (2 × 2) the centre is Gaussian ``N(center, cov)`` and ``kappa``
     scales the risk term (docs/math.md 3, extension); without, the polygon is deterministic
-    (OBCA). ``slack`` is added to the distance side, as in :func:`ellipse_block`.
+    (OBCA). ``slack`` is added to the distance side and ``unit_duals`` makes ``‖Aᵀλ‖² = 1``,
+    as in :func:`ellipse_block`.
     """
     block = ConstraintBlock()
     c = ca.DM.zeros(2, 1) if center is None else center
@@ -166,7 +178,7 @@ def polygon_block(
         block.add(base - d_min, 0.0, math.inf, distance=True)
     else:
         _risk_term(block, base, ca.dot(a_lam, ca.mtimes(cov, a_lam)), kappa, d_min, eps, smooth)
-    block.add(ca.dot(a_lam, a_lam), -math.inf, 1.0)
+    block.add(ca.dot(a_lam, a_lam), 1.0 if unit_duals else -math.inf, 1.0)
     block.add(ca.mtimes(ca.DM(G).T, mu) + ca.mtimes(rotation_casadi(theta).T, a_lam), 0.0, 0.0)
     return block
 
@@ -239,6 +251,13 @@ def ellipse_dual_guess(
     return lam, mu
 
 
+def footprint_duals(footprint: Polygon, pose: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """``μ_B ≥ 0`` with ``Gᵀμ_B = −R(θ)ᵀ direction``: the footprint's duals for a separating
+    direction ``direction`` (the obstacle's ``λ`` or ``Aᵀλ``)."""
+    rot = rotation(float(np.asarray(pose, dtype=float)[2]))
+    return _cone_solve(footprint.A, -rot.T @ np.asarray(direction, dtype=float))
+
+
 def polygon_dual_guess(
     footprint: Polygon, pose: np.ndarray, obstacle: Polygon
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -303,12 +322,16 @@ def dual_distance(
     *,
     cov: np.ndarray | None = None,
     kappa: float = 0.0,
+    signed: bool = False,
 ) -> float:
     """Maximum of the dual distance problem for one numeric pose (m).
 
     For an ellipse or disk it equals ``dist(E, obstacle)`` when separated and is ``≤ 0`` when
     they intersect (strong duality). For a polygon, ``cov``/``kappa`` add the Gaussian-centre
-    term of docs/math.md 3 (``cov=None`` is the deterministic OBCA distance).
+    term of docs/math.md 3 (``cov=None`` is the deterministic OBCA distance). ``signed``: the
+    norm row as the equality of ``unit_duals`` (module docstring), so that the maximum is the
+    signed distance, minus the depth where they overlap; that problem is not concave, so it
+    is started from the geometric duals and from 16 directions, and the best is returned.
     """
     pose = np.asarray(pose, dtype=float)
     G, gv = footprint.A, footprint.b
@@ -321,7 +344,8 @@ def dual_distance(
         lam0, mu0 = ellipse_dual_guess(footprint, pose, mean=mean)
         solver = _dual_solver(mb, 0, "ellipse")
         p = np.concatenate([pose[:2], [pose[2]], G.T.ravel(), gv, mean, S.T.ravel(), [1.0]])
-        x0 = np.concatenate([lam0, mu0])
+        starts = [np.concatenate([lam0, mu0])]
+        starts += [np.concatenate([d, footprint_duals(footprint, pose, d)]) for d in _DIRECTIONS]
         lbx = np.concatenate([-np.inf * np.ones(2), np.zeros(mb)])
         ng = 1 + 2
     else:
@@ -343,10 +367,27 @@ def dual_distance(
                 [kappa],
             ]
         )
-        x0 = np.concatenate([lam0, mu0])
+        starts = [np.concatenate([lam0, mu0])]
+        for d in _DIRECTIONS:  # λ on the faces whose cone holds d, scaled to ‖Aᵀλ‖ = 1
+            lam = _cone_solve(A, d)
+            norm = float(np.linalg.norm(A.T @ lam))
+            if norm > 1e-9:
+                lam = lam / norm
+                starts.append(np.concatenate([lam, footprint_duals(footprint, pose, A.T @ lam)]))
         lbx = np.zeros(mo + mb)
         ng = 1 + 2
-    lbg = np.concatenate([[-np.inf], np.zeros(ng - 1)])
+    lbg = np.concatenate([[1.0 if signed else -np.inf], np.zeros(ng - 1)])
     ubg = np.concatenate([[1.0], np.zeros(ng - 1)])
-    sol = solver(x0=x0, p=p, lbx=lbx, ubx=np.inf, lbg=lbg, ubg=ubg)
-    return float(-sol["f"])
+    best = -math.inf
+    for x0 in starts if signed else starts[:1]:
+        sol = solver(x0=x0, p=p, lbx=lbx, ubx=np.inf, lbg=lbg, ubg=ubg)
+        if signed and not solver.stats()["success"]:
+            continue
+        best = max(best, float(-sol["f"]))
+    return best
+
+
+#: the starting directions of the signed dual distance (16, evenly spaced)
+_DIRECTIONS = [
+    np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+]

@@ -37,6 +37,7 @@ from planners.collision import (
     ConstraintBlock,
     ellipse_block,
     ellipse_dual_guess,
+    footprint_duals,
     polygon_block,
     polygon_dual_guess,
 )
@@ -53,6 +54,9 @@ from raltper_gym.geometry import Disk, Ellipse, Polygon
 __all__ = ["DistanceBlock", "NMPCProblem", "StageStructure"]
 
 _PAD_OFFSET = 1.0  # m, how far outside a polygon its padding faces lie
+#: where an empty obstacle slot is parked (its mean at (1e3, 1e3), its polygon x ≤ −1e3)
+_PARKED = 1e3
+_PARKED_FACE = np.array([1.0, 0.0])
 _WEIGHTS = ("w_ref", "w_goal", "w_u", "w_du", "slack_penalty")
 
 
@@ -342,6 +346,7 @@ class NMPCProblem:
             eps=cfg.eps,
             smooth=cfg.smooth,
             slack=self._slack(f"s_e{j}_{k}"),
+            unit_duals=cfg.signed_distance,
         )
 
     def _polygon(self, j: int, k: int) -> ConstraintBlock:
@@ -364,6 +369,7 @@ class NMPCProblem:
             eps=cfg.eps,
             smooth=cfg.smooth,
             slack=self._slack(f"s_p{j}_{k}"),
+            unit_duals=cfg.signed_distance,
         )
 
     # ------------------------------------------------------------------------ 5. solvers
@@ -479,7 +485,7 @@ class NMPCProblem:
     ) -> None:
         N, ix = self.N, self._p_index
         if slot is None:
-            p[ix[f"e{j}_mean"]] = 1e3
+            p[ix[f"e{j}_mean"]] = _PARKED
             p[ix[f"e{j}_cov"]] = np.tile([1.0, 0.0, 1.0], N)
             lbg[self._distance_rows(f"e{j}")] = -np.inf
             return
@@ -500,7 +506,7 @@ class NMPCProblem:
     ) -> None:
         ix = self._p_index
         if poly is None:
-            A, b = _pad_halfspaces(np.array([[1.0, 0.0]]), np.array([-1e3]), self._mo)
+            A, b = _pad_halfspaces(_PARKED_FACE[None], np.array([-_PARKED]), self._mo)
             p[ix[f"p{j}_A"]] = A.ravel(order="F")
             p[ix[f"p{j}_b"]] = b
             lbg[self._distance_rows(f"p{j}")] = -np.inf
@@ -546,6 +552,11 @@ class NMPCProblem:
         for j in range(self._npoly):
             poly = polygons[j] if j < len(polygons) else None
             if poly is None:
+                if self.config.signed_distance:  # unit duals on the parked face (row off)
+                    for k in range(1, self.N + 1):
+                        lam, mu = self._parked_polygon_dual(states[k][:3])
+                        w[self._w_index[f"p{j}_lam{k}"]] = lam
+                        w[self._w_index[f"p{j}_mu{k}"]] = mu
                 continue
             shape = static_polygons[j] if j < len(static_polygons) else None
             for k in range(1, self.N + 1):
@@ -558,7 +569,10 @@ class NMPCProblem:
         self, slot: EllipseSlot | None, pose: np.ndarray, row: int
     ) -> tuple[np.ndarray, np.ndarray]:
         if slot is None:
-            return np.zeros(2), np.zeros(self._mg)
+            if not self.config.signed_distance:
+                return np.zeros(2), np.zeros(self._mg)
+            # an empty slot's unit duals (its distance row is off): towards the parked mean
+            return ellipse_dual_guess(self._guess_body, pose, mean=np.full(2, _PARKED))
         return self._ellipse_dual(slot.means[row], slot.covs[row], slot.kappa, pose)
 
     def _ellipse_dual(
@@ -578,6 +592,12 @@ class NMPCProblem:
         if world is None:
             world = Polygon.from_halfspaces(poly.A, poly.b + poly.A @ poly.centers[row])
         return self._polygon_dual(np.asarray(poly.A, dtype=float), world, pose)
+
+    def _parked_polygon_dual(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Unit duals for an empty polygon slot: λ on its first (parked) face ``x ≤ −1e3``."""
+        lam = np.zeros(self._mo)
+        lam[0] = 1.0
+        return lam, footprint_duals(self._guess_body, pose, _PARKED_FACE)
 
     def _polygon_dual(
         self, A: np.ndarray, world: Polygon, pose: np.ndarray

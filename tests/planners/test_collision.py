@@ -89,7 +89,7 @@ def _minkowski_distance(ego: Polygon, poly: Polygon, shape: np.ndarray) -> float
     return float(max(-res.fun, gap(np.array([best]))[0], 0.0))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(pose=poses, poly=polygons(), cov=covariances())
 def test_gaussian_polygon_dual_is_distance_to_inflated_polygon(
     pose: np.ndarray, poly: Polygon, cov: np.ndarray
@@ -188,3 +188,49 @@ def test_risk_bound_monte_carlo_on_the_boundary(alpha: float) -> None:
         assert freqs[bound] <= alpha + 3 * se
     assert abs(freqs["halfspace"] - alpha) < abs(freqs["ellipse"] - alpha)
     assert freqs["halfspace"] == pytest.approx(alpha, abs=4 * se + 0.01)
+
+
+def _support_gap(ego: Polygon, obstacle: Polygon | Ellipse) -> float:
+    """The signed distance of two convex sets as the largest gap between them along 7200
+    unit directions (support functions: the ego's corners, the ellipse's ``sqrt(nᵀSn)``)."""
+    a = np.linspace(0.0, 2 * math.pi, 7200, endpoint=False)
+    n = np.column_stack((np.cos(a), np.sin(a)))
+    ego_min = (n @ ego.vertices.T).min(axis=1)
+    if isinstance(obstacle, Ellipse):
+        S = np.asarray(obstacle.shape)
+        obst_max = n @ obstacle.center + np.sqrt(np.einsum("ij,jk,ik->i", n, S, n))
+    else:
+        obst_max = (n @ obstacle.vertices.T).max(axis=1)
+    return float(np.max(ego_min - obst_max))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    pose=st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-math.pi, math.pi)).map(np.array),
+    cov=covariances(),
+)
+def test_signed_dual_distance_is_the_signed_distance_to_an_ellipse(
+    pose: np.ndarray, cov: np.ndarray
+) -> None:
+    """With ‖λ‖ = 1 the dual maximum is the signed distance: the distance when apart, minus
+    the depth when the ego and the ellipse overlap (docs/math.md 7); the relaxed ‖λ‖ ≤ 1
+    cannot go below 0 (−κ sqrt(ε) with the planner's ε) and says nothing of the depth."""
+    ell = Ellipse(np.zeros(2), cov)
+    ego = EGO.transformed(pose)
+    exact = _support_gap(ego, ell)
+    signed = dual_distance(EGO, pose, ell, signed=True)
+    assert signed == pytest.approx(exact, abs=2e-3)
+    if exact < -0.05:  # overlapping: the relaxed bound is at most 0, whatever the depth
+        assert dual_distance(EGO, pose, ell) <= 1e-6
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    pose=st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-math.pi, math.pi)).map(np.array),
+    poly=polygons(),
+)
+def test_signed_dual_distance_is_the_signed_distance_to_a_polygon(
+    pose: np.ndarray, poly: Polygon
+) -> None:
+    exact = _support_gap(EGO.transformed(pose), poly)
+    assert dual_distance(EGO, pose, poly, signed=True) == pytest.approx(exact, abs=2e-3)

@@ -248,3 +248,79 @@ def test_geometric_duals_meet_the_dual_rows_and_give_the_distance(
         assert rows[0] == pytest.approx(target, abs=1e-4)  # the ε under the root: ≤ κ·1e-5
         assert rows[1] == pytest.approx(1.0, abs=1e-9)  # ‖λ‖² (‖Aᵀλ‖² for the polygon)
         np.testing.assert_allclose(rows[2:], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("signed", [True, False])
+def test_a_soft_plans_slack_is_its_depth_in_the_risk_region(signed: bool) -> None:
+    """A walker's risk region over the ego's start: no plan meets the constraint at the
+    first stages. With ``signed_distance`` each stage's slack is how far the
+    footprint is from meeting it, ``d_min`` minus the signed distance (exact geometry,
+    by the signed dual), so the penalty measures the depth and the plan leaves the region;
+    with ``‖λ‖ ≤ 1`` (the default) a slack of ``d_min + κ sqrt(ε)`` covers any depth
+    (docs/math.md 7)."""
+    N, kap, d_min = 10, 2.0, 0.3
+    body = Polygon.rectangle(1.0, 0.6)
+    cfg = NMPCConfig(horizon=N, n_ellipse_slots=1, max_cpu_time=10.0, signed_distance=signed)
+    prob = NMPCProblem(DifferentialDrive(), body, cfg)
+    mean, cov = np.array([0.4, 0.3]), np.eye(2) * 0.16
+    ped = EllipseSlot(np.tile(mean, (N, 1)), np.tile(cov, (N, 1, 1)), kap, d_min)
+    area = Polygon.rectangle(20.0, 8.0, center=(5.0, 0.0))
+    x, goal = np.zeros(3), np.array([9.0, 0.0])
+    ref = np.tile(x, (N + 1, 1))
+    w0 = prob.initial_guess(ref, np.zeros((N, prob.nu)), [ped])
+    p, lbg = prob.parameters(x, goal, ref, np.zeros(prob.nu), area, [ped])
+    res = prob.solve(p, lbg, w0)
+    assert res.success, res.status
+    region = Ellipse(mean, kap**2 * cov)
+    short = np.array(
+        [d_min - dual_distance(body, res.states[k], region, signed=True) for k in range(1, N + 1)]
+    )
+    slacks = np.array([res.w[prob.w_slice(f"s_e0_{k}")][0] for k in range(1, N + 1)])
+    assert short[0] > d_min + 0.2  # the first stage is inside the region, deeply
+    if signed:
+        np.testing.assert_allclose(slacks, np.maximum(short, 0.0), atol=2e-3)
+        assert res.slack == pytest.approx(short.max(), abs=2e-3)
+    else:  # the slack saturates: it says nothing of the depth
+        assert res.slack <= d_min + kap * math.sqrt(cfg.eps) + 1e-4
+        assert short.max() > res.slack + 0.2
+
+
+@pytest.mark.parametrize("backend", ["ipopt", "fatrop", "sqp-rti"])
+def test_every_backend_keeps_the_distance_with_signed_duals(backend: str) -> None:
+    """``signed_distance`` (unit duals) on each backend, a second slot empty (its unit duals
+    parked): in a closed loop towards a walker beside the path every solved plan keeps each
+    footprint ``d_min`` from the walker's risk region (exact geometry) with no slack. A
+    failed cycle (sqp-rti's iterate still violating a row after its budget; the planner
+    would fall back) starts the next one cold, as in the planner."""
+    N, kap, d_min = 10, 2.0, 0.3
+    body = Polygon.rectangle(1.0, 0.6)
+    cfg = NMPCConfig(
+        horizon=N, n_ellipse_slots=2, max_cpu_time=10.0, signed_distance=True, backend=backend
+    )
+    prob = NMPCProblem(DifferentialDrive(), body, cfg)
+    mean, cov = np.array([3.0, 0.9]), np.eye(2) * 0.04
+    slots = [EllipseSlot(np.tile(mean, (N, 1)), np.tile(cov, (N, 1, 1)), kap, d_min), None]
+    area = Polygon.rectangle(20.0, 6.0, center=(5.0, 0.0))
+    region = Ellipse(mean, kap**2 * cov)
+    x, goal, prev, solved = np.zeros(3), np.array([7.0, 0.0]), None, 0
+    for _ in range(30):
+        if prev is None:
+            ref = np.tile(x, (N + 1, 1))
+            w0 = prob.initial_guess(ref, np.zeros((N, prob.nu)), slots)
+            p, lbg = prob.parameters(x, goal, ref, np.zeros(prob.nu), area, slots)
+            res = prob.solve(p, lbg, w0)
+        else:
+            ref = np.vstack([prev.states[1:], prev.states[-1:]])
+            p, lbg = prob.parameters(x, goal, ref, prev.controls[0], area, slots)
+            w0 = prob.shift(prev.w, "w")
+            w0[prob.w_slice("x0")] = x
+            res = prob.solve(p, lbg, w0, prob.shift(prev.lam_g, "g"), prob.shift(prev.lam_x, "w"))
+        prev = res if res.success else None
+        if res.success:
+            solved += 1
+            assert res.slack <= 1e-4
+            for k in range(1, N + 1):
+                assert distance(body.transformed(res.states[k]), region) >= d_min - 1e-3
+            x = prob.model.step(x, res.controls[0], cfg.dt)
+    assert solved >= 20
+    assert x[0] > 1.0  # it drove towards the walker (a failed cycle does not move it)
