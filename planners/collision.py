@@ -247,8 +247,7 @@ def ellipse_dual_guess(
         d = pose[:2] - np.asarray(mean, dtype=float)
         n = float(np.hypot(d[0], d[1]))
         lam = d / n if n > 1e-9 else np.array([1.0, 0.0])
-    mu = _cone_solve(footprint.A, -rotation(float(pose[2])).T @ lam)
-    return lam, mu
+    return lam, footprint_duals(footprint, pose, lam)
 
 
 def footprint_duals(footprint: Polygon, pose: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -265,8 +264,7 @@ def polygon_dual_guess(
     pose = np.asarray(pose, dtype=float)
     w = _direction(footprint, pose, obstacle)
     lam = _cone_solve(obstacle.A, w)
-    mu = _cone_solve(footprint.A, -rotation(float(pose[2])).T @ (obstacle.A.T @ lam))
-    return lam, mu
+    return lam, footprint_duals(footprint, pose, obstacle.A.T @ lam)
 
 
 # ---------------------------------------------------------------------------- evaluation
@@ -315,6 +313,12 @@ def _dual_solver(m_body: int, m_obs: int, kind: str) -> Any:
     return ca.nlpsol("dual_distance", "ipopt", nlp, opts)
 
 
+#: the starting directions of the signed dual distance (16, evenly spaced)
+_DIRECTIONS = [
+    np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+]
+
+
 def dual_distance(
     footprint: Polygon,
     pose: np.ndarray,
@@ -345,7 +349,8 @@ def dual_distance(
         solver = _dual_solver(mb, 0, "ellipse")
         p = np.concatenate([pose[:2], [pose[2]], G.T.ravel(), gv, mean, S.T.ravel(), [1.0]])
         starts = [np.concatenate([lam0, mu0])]
-        starts += [np.concatenate([d, footprint_duals(footprint, pose, d)]) for d in _DIRECTIONS]
+        for d in _DIRECTIONS if signed else []:
+            starts.append(np.concatenate([d, footprint_duals(footprint, pose, d)]))
         lbx = np.concatenate([-np.inf * np.ones(2), np.zeros(mb)])
         ng = 1 + 2
     else:
@@ -368,7 +373,7 @@ def dual_distance(
             ]
         )
         starts = [np.concatenate([lam0, mu0])]
-        for d in _DIRECTIONS:  # λ on the faces whose cone holds d, scaled to ‖Aᵀλ‖ = 1
+        for d in _DIRECTIONS if signed else []:  # λ on the faces whose cone holds d, ‖Aᵀλ‖ = 1
             lam = _cone_solve(A, d)
             norm = float(np.linalg.norm(A.T @ lam))
             if norm > 1e-9:
@@ -379,15 +384,9 @@ def dual_distance(
     lbg = np.concatenate([[1.0 if signed else -np.inf], np.zeros(ng - 1)])
     ubg = np.concatenate([[1.0], np.zeros(ng - 1)])
     best = -math.inf
-    for x0 in starts if signed else starts[:1]:
+    for x0 in starts:
         sol = solver(x0=x0, p=p, lbx=lbx, ubx=np.inf, lbg=lbg, ubg=ubg)
         if signed and not solver.stats()["success"]:
             continue
         best = max(best, float(-sol["f"]))
     return best
-
-
-#: the starting directions of the signed dual distance (16, evenly spaced)
-_DIRECTIONS = [
-    np.array([math.cos(a), math.sin(a)]) for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
-]
