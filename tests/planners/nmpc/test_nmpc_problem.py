@@ -17,6 +17,7 @@ import raltper_gym  # noqa: F401
 from planners import RaltperPolicy
 from planners.collision import dual_distance
 from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, PolygonSlot
+from planners.nmpc.config import Backend
 from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle
 from raltper_gym.geometry import Ellipse, Polygon, distance
 
@@ -29,7 +30,10 @@ def _drive(
     steps: int,
     ellipses=(),
     polygons=(),
+    require_success: bool = True,
 ) -> list:  # type: ignore[no-untyped-def]
+    """A closed loop of ``steps`` solves; without ``require_success`` a failed cycle (the
+    planner would fall back) does not move the ego and starts the next solve cold."""
     N, results, prev = prob.N, [], None
     for _ in range(steps):
         if prev is None:
@@ -43,10 +47,11 @@ def _drive(
             w0 = prob.shift(prev.w, "w")
             w0[prob.w_slice("x0")] = x
             res = prob.solve(p, lbg, w0, prob.shift(prev.lam_g, "g"), prob.shift(prev.lam_x, "w"))
-        assert res.success, res.status
+        assert res.success or not require_success, res.status
         results.append(res)
-        prev = res
-        x = prob.model.step(x, res.controls[0], prob.config.dt)
+        prev = res if res.success else None
+        if res.success:
+            x = prob.model.step(x, res.controls[0], prob.config.dt)
     return results
 
 
@@ -286,7 +291,7 @@ def test_a_soft_plans_slack_is_its_depth_in_the_risk_region(signed: bool) -> Non
 
 
 @pytest.mark.parametrize("backend", ["ipopt", "fatrop", "sqp-rti"])
-def test_every_backend_keeps_the_distance_with_signed_duals(backend: str) -> None:
+def test_every_backend_keeps_the_distance_with_signed_duals(backend: Backend) -> None:
     """``signed_distance`` (unit duals) on each backend, a second slot empty (its unit duals
     parked): in a closed loop towards a walker beside the path every solved plan keeps each
     footprint ``d_min`` from the walker's risk region (exact geometry) with no slack. A
@@ -302,25 +307,13 @@ def test_every_backend_keeps_the_distance_with_signed_duals(backend: str) -> Non
     slots = [EllipseSlot(np.tile(mean, (N, 1)), np.tile(cov, (N, 1, 1)), kap, d_min), None]
     area = Polygon.rectangle(20.0, 6.0, center=(5.0, 0.0))
     region = Ellipse(mean, kap**2 * cov)
-    x, goal, prev, solved = np.zeros(3), np.array([7.0, 0.0]), None, 0
-    for _ in range(30):
-        if prev is None:
-            ref = np.tile(x, (N + 1, 1))
-            w0 = prob.initial_guess(ref, np.zeros((N, prob.nu)), slots)
-            p, lbg = prob.parameters(x, goal, ref, np.zeros(prob.nu), area, slots)
-            res = prob.solve(p, lbg, w0)
-        else:
-            ref = np.vstack([prev.states[1:], prev.states[-1:]])
-            p, lbg = prob.parameters(x, goal, ref, prev.controls[0], area, slots)
-            w0 = prob.shift(prev.w, "w")
-            w0[prob.w_slice("x0")] = x
-            res = prob.solve(p, lbg, w0, prob.shift(prev.lam_g, "g"), prob.shift(prev.lam_x, "w"))
-        prev = res if res.success else None
-        if res.success:
-            solved += 1
-            assert res.slack <= 1e-4
-            for k in range(1, N + 1):
-                assert distance(body.transformed(res.states[k]), region) >= d_min - 1e-3
-            x = prob.model.step(x, res.controls[0], cfg.dt)
-    assert solved >= 20
-    assert x[0] > 1.0  # it drove towards the walker (a failed cycle does not move it)
+    goal = np.array([7.0, 0.0])
+    results = _drive(prob, np.zeros(3), goal, area, 30, ellipses=slots, require_success=False)
+    solved = [res for res in results if res.success]
+    for res in solved:
+        assert res.slack <= 1e-4
+        for k in range(1, N + 1):
+            assert distance(body.transformed(res.states[k]), region) >= d_min - 1e-3
+    assert len(solved) >= 20
+    # it drove towards the walker (a failed cycle does not move it)
+    assert solved[-1].states[1, 0] > 1.0
