@@ -66,14 +66,16 @@ def test_strong_duality_polygon(pose: np.ndarray, poly: Polygon) -> None:
         assert dual <= 1e-6
 
 
-def _minkowski_distance(ego: Polygon, poly: Polygon, shape: np.ndarray) -> float:
-    """dist(ego, poly ⊕ ellipse(shape)) by maximising the separating-hyperplane gap."""
+def _signed_gap(ego: Polygon, points: np.ndarray, shape: np.ndarray) -> float:
+    """The signed distance between ``ego`` and ``conv(points) ⊕ ellipse(shape)``: the largest
+    separating-hyperplane gap over unit directions (negative by the depth when they overlap),
+    on a grid of 20001 directions refined around the best."""
 
     def gap(phis: np.ndarray) -> np.ndarray:
         n = np.column_stack((np.cos(phis), np.sin(phis)))
         return (
             (ego.vertices @ n.T).min(axis=0)
-            - (poly.vertices @ n.T).max(axis=0)
+            - (points @ n.T).max(axis=0)
             - np.sqrt(np.einsum("ni,ij,nj->n", n, shape, n))
         )
 
@@ -86,10 +88,15 @@ def _minkowski_distance(ego: Polygon, poly: Polygon, shape: np.ndarray) -> float
         method="bounded",
         options={"xatol": 1e-12},
     )
-    return float(max(-res.fun, gap(np.array([best]))[0], 0.0))
+    return float(max(-res.fun, gap(np.array([best]))[0]))
 
 
-@settings(max_examples=40, deadline=None)
+def _minkowski_distance(ego: Polygon, poly: Polygon, shape: np.ndarray) -> float:
+    """dist(ego, poly ⊕ ellipse(shape)) by maximising the separating-hyperplane gap."""
+    return max(_signed_gap(ego, poly.vertices, shape), 0.0)
+
+
+@settings(max_examples=60, deadline=None)
 @given(pose=poses, poly=polygons(), cov=covariances())
 def test_gaussian_polygon_dual_is_distance_to_inflated_polygon(
     pose: np.ndarray, poly: Polygon, cov: np.ndarray
@@ -190,20 +197,6 @@ def test_risk_bound_monte_carlo_on_the_boundary(alpha: float) -> None:
     assert freqs["halfspace"] == pytest.approx(alpha, abs=4 * se + 0.01)
 
 
-def _support_gap(ego: Polygon, obstacle: Polygon | Ellipse) -> float:
-    """The signed distance of two convex sets as the largest gap between them along 7200
-    unit directions (support functions: the ego's corners, the ellipse's ``sqrt(nᵀSn)``)."""
-    a = np.linspace(0.0, 2 * math.pi, 7200, endpoint=False)
-    n = np.column_stack((np.cos(a), np.sin(a)))
-    ego_min = (n @ ego.vertices.T).min(axis=1)
-    if isinstance(obstacle, Ellipse):
-        S = np.asarray(obstacle.shape)
-        obst_max = n @ obstacle.center + np.sqrt(np.einsum("ij,jk,ik->i", n, S, n))
-    else:
-        obst_max = (n @ obstacle.vertices.T).max(axis=1)
-    return float(np.max(ego_min - obst_max))
-
-
 @settings(max_examples=40, deadline=None)
 @given(
     pose=st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-math.pi, math.pi)).map(np.array),
@@ -217,7 +210,7 @@ def test_signed_dual_distance_is_the_signed_distance_to_an_ellipse(
     cannot go below 0 (−κ sqrt(ε) with the planner's ε) and says nothing of the depth."""
     ell = Ellipse(np.zeros(2), cov)
     ego = EGO.transformed(pose)
-    exact = _support_gap(ego, ell)
+    exact = _signed_gap(ego, np.zeros((1, 2)), cov)
     signed = dual_distance(EGO, pose, ell, signed=True)
     assert signed == pytest.approx(exact, abs=2e-3)
     if exact < -0.05:  # overlapping: the relaxed bound is at most 0, whatever the depth
@@ -232,5 +225,5 @@ def test_signed_dual_distance_is_the_signed_distance_to_an_ellipse(
 def test_signed_dual_distance_is_the_signed_distance_to_a_polygon(
     pose: np.ndarray, poly: Polygon
 ) -> None:
-    exact = _support_gap(EGO.transformed(pose), poly)
+    exact = _signed_gap(EGO.transformed(pose), poly.vertices, np.zeros((2, 2)))
     assert dual_distance(EGO, pose, poly, signed=True) == pytest.approx(exact, abs=2e-3)
