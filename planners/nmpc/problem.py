@@ -551,13 +551,8 @@ class NMPCProblem:
                 w[self._w_index[f"e{j}_mu{k}"]] = mu
         for j in range(self._npoly):
             poly = polygons[j] if j < len(polygons) else None
-            if poly is None:
-                if self.config.signed_distance:  # unit duals on the parked face (row off)
-                    for k in range(1, self.N + 1):
-                        lam, mu = self._parked_polygon_dual(states[k][:3])
-                        w[self._w_index[f"p{j}_lam{k}"]] = lam
-                        w[self._w_index[f"p{j}_mu{k}"]] = mu
-                continue
+            if poly is None and not self.config.signed_distance:
+                continue  # an empty slot's duals stay zero
             shape = static_polygons[j] if j < len(static_polygons) else None
             for k in range(1, self.N + 1):
                 lam, mu = self._polygon_guess(poly, shape, states[k][:3], k - 1)
@@ -586,8 +581,10 @@ class NMPCProblem:
             return ellipse_dual_guess(self._guess_body, pose, mean=mean)
 
     def _polygon_guess(
-        self, poly: PolygonSlot, shape: Polygon | None, pose: np.ndarray, row: int
+        self, poly: PolygonSlot | None, shape: Polygon | None, pose: np.ndarray, row: int
     ) -> tuple[np.ndarray, np.ndarray]:
+        if poly is None:  # an empty slot's unit duals (its distance row is off): parked face
+            return self._parked_polygon_dual(pose)
         world = shape
         if world is None:
             world = Polygon.from_halfspaces(poly.A, poly.b + poly.A @ poly.centers[row])
