@@ -14,12 +14,18 @@ distance ``≥ d_min``. Three obstacle kinds, stacked by a planner per obstacle 
       (A(t − μ_c) − b)ᵀλ − gᵀμ_B − κ sqrt(λᵀ A Σ Aᵀ λ + ε) ≥ d_min,
       ‖Aᵀλ‖² ≤ 1,  Gᵀμ_B + Rᵀ Aᵀ λ = 0,  λ, μ_B ≥ 0
 
-``unit_duals=True`` makes the norm rows equalities (``‖λ‖² = 1``, ``‖Aᵀλ‖² = 1``): the
-largest dual objective is then the *signed* distance (the gap between the two sets along λ,
-negative by the depth when they overlap) instead of its positive part, so that a slack on
-the distance side is the depth of the footprint in the (risk) region, not at most ``d_min``
-(docs/math.md 7). Every feasible pose stays feasible (a dual point with a positive
-objective, scaled to unit norm, keeps it at least as large).
+``unit_duals="band"`` uses the unit direction ``λ/‖λ‖`` (``Aᵀλ/‖Aᵀλ‖`` for a polygon, its
+``λ`` scaled by ``1/‖Aᵀλ‖``) in the objective and the coupling row, with the norm row a
+band ``1/2 ≤ ‖λ‖² ≤ 2`` that keeps ``λ`` away from 0; ``unit_duals="equality"`` keeps ``λ``
+and makes the norm row the equality ``‖λ‖² = 1`` (``‖Aᵀλ‖² = 1``). Either way the largest
+dual objective is the *signed* distance (the gap between the two sets along λ, negative by
+the depth when they overlap) instead of its positive part, so that a slack on the distance
+side is the depth of the footprint in the (risk) region, not at most ``d_min`` (docs/math.md
+7). Every feasible pose stays feasible (a dual point with a positive objective, scaled to
+unit norm, keeps it at least as large). The band serves IPOPT and SQP-RTI: the equality's
+gradient ``2λ`` vanishes at ``λ = 0``, a stationary point where IPOPT's restorations ended,
+and the scale of ``λ`` inside the band changes nothing. fatrop gets the equality: its solves
+failed with the band (measured, docs/math.md 7).
 
 ``smooth=True`` replaces the square root by the pair ``s ≥ 0``, ``s² ≥ κ² λᵀΣλ`` with
 ``s = λᵀ(t − μ) − μ_Bᵀ g − d_min`` (docs/math.md 2), which needs no ε.
@@ -56,6 +62,18 @@ __all__ = [
 
 #: ε under the square root (m²): keeps the gradient finite at λ = 0; costs ≤ κ·1e-3 m
 DEFAULT_EPS = 1e-6
+#: the band of the norm row with ``unit_duals="band"`` (``1/2 ≤ ‖λ‖² ≤ 2``; module docstring)
+_UNIT_BAND = (0.5, 2.0)
+UNIT_DUAL_FORMS = ("band", "equality")
+
+
+def _unit_form(unit_duals: str | None) -> tuple[bool, tuple[float, float]]:
+    """``(normalise λ, the norm row's bounds)`` of a block's ``unit_duals``."""
+    if unit_duals is None:
+        return False, (-math.inf, 1.0)
+    if unit_duals not in UNIT_DUAL_FORMS:
+        raise ValueError(f"unit_duals must be None, 'band' or 'equality', got {unit_duals!r}")
+    return (True, _UNIT_BAND) if unit_duals == "band" else (False, (1.0, 1.0))
 
 
 @dataclass
@@ -124,7 +142,7 @@ def ellipse_block(
     eps: float = DEFAULT_EPS,
     smooth: bool = False,
     slack: Any = 0.0,
-    unit_duals: bool = False,
+    unit_duals: str | None = None,
 ) -> ConstraintBlock:
     """Constraints keeping the footprint at pose ``(t, θ)`` ``d_min`` away from an ellipse.
 
@@ -132,14 +150,18 @@ def ellipse_block(
     ``mean`` (2 × 1), ``cov`` (2 × 2, Σ; for a fixed ellipse its shape matrix with ``κ = 1``),
     ``kappa`` and ``d_min`` may be parameters. ``slack`` (m, a variable ≥ 0 of a soft
     problem) is added to the distance side: the bound becomes ``dist + slack ≥ d_min``.
-    ``unit_duals``: ``‖λ‖² = 1`` instead of ``≤ 1`` (the signed distance; module docstring).
+    ``unit_duals``: ``"band"`` (``λ/‖λ‖`` with ``1/2 ≤ ‖λ‖² ≤ 2``) or ``"equality"``
+    (``‖λ‖² = 1``) instead of ``λ`` with ``‖λ‖² ≤ 1``: the signed distance (module docstring).
     """
     block = ConstraintBlock()
-    base = ca.dot(lam, t - mean) - ca.dot(mu, ca.DM(g)) + slack
-    quad = ca.dot(lam, ca.mtimes(cov, lam))
+    normalise, bounds = _unit_form(unit_duals)
+    n2 = ca.dot(lam, lam)
+    lu = lam / ca.sqrt(n2) if normalise else lam  # the band keeps n2 ≥ 1/2
+    base = ca.dot(lu, t - mean) - ca.dot(mu, ca.DM(g)) + slack
+    quad = ca.dot(lu, ca.mtimes(cov, lu))
     _risk_term(block, base, quad, kappa, d_min, eps, smooth)
-    block.add(ca.dot(lam, lam), 1.0 if unit_duals else -math.inf, 1.0)
-    block.add(ca.mtimes(ca.DM(G).T, mu) + ca.mtimes(rotation_casadi(theta).T, lam), 0.0, 0.0)
+    block.add(n2, *bounds)
+    block.add(ca.mtimes(ca.DM(G).T, mu) + ca.mtimes(rotation_casadi(theta).T, lu), 0.0, 0.0)
     return block
 
 
@@ -160,25 +182,30 @@ def polygon_block(
     eps: float = DEFAULT_EPS,
     smooth: bool = False,
     slack: Any = 0.0,
-    unit_duals: bool = False,
+    unit_duals: str | None = None,
 ) -> ConstraintBlock:
     """Constraints keeping the footprint ``d_min`` away from ``{o : A (o − center) ≤ b}``.
 
     ``lam`` (m_o × 1) and ``mu`` (m × 1) are decision variables, both bounded ≥ 0 by the
     caller. With ``cov`` (2 × 2) the centre is Gaussian ``N(center, cov)`` and ``kappa``
     scales the risk term (docs/math.md 3, extension); without, the polygon is deterministic
-    (OBCA). ``slack`` is added to the distance side and ``unit_duals`` makes ``‖Aᵀλ‖² = 1``,
-    as in :func:`ellipse_block`.
+    (OBCA). ``slack`` is added to the distance side and ``unit_duals`` is ``"band"``
+    (``λ`` scaled by ``1/‖Aᵀλ‖``, ``1/2 ≤ ‖Aᵀλ‖² ≤ 2``) or ``"equality"`` (``‖Aᵀλ‖² = 1``), as in
+    :func:`ellipse_block`.
     """
     block = ConstraintBlock()
     c = ca.DM.zeros(2, 1) if center is None else center
-    base = ca.dot(ca.mtimes(A, t - c) - b, lam) - ca.dot(mu, ca.DM(g)) + slack
-    a_lam = ca.mtimes(A.T, lam)
+    normalise, bounds = _unit_form(unit_duals)
+    a_raw = ca.mtimes(A.T, lam)
+    n2 = ca.dot(a_raw, a_raw)
+    scale = 1.0 / ca.sqrt(n2) if normalise else 1.0  # the band keeps n2 ≥ 1/2
+    base = scale * ca.dot(ca.mtimes(A, t - c) - b, lam) - ca.dot(mu, ca.DM(g)) + slack
+    a_lam = scale * a_raw
     if cov is None:
         block.add(base - d_min, 0.0, math.inf, distance=True)
     else:
         _risk_term(block, base, ca.dot(a_lam, ca.mtimes(cov, a_lam)), kappa, d_min, eps, smooth)
-    block.add(ca.dot(a_lam, a_lam), 1.0 if unit_duals else -math.inf, 1.0)
+    block.add(n2, *bounds)
     block.add(ca.mtimes(ca.DM(G).T, mu) + ca.mtimes(rotation_casadi(theta).T, a_lam), 0.0, 0.0)
     return block
 
@@ -333,7 +360,8 @@ def dual_distance(
     For an ellipse or disk it equals ``dist(E, obstacle)`` when separated and is ``≤ 0`` when
     they intersect (strong duality). For a polygon, ``cov``/``kappa`` add the Gaussian-centre
     term of docs/math.md 3 (``cov=None`` is the deterministic OBCA distance). ``signed``: the
-    norm row as the equality of ``unit_duals`` (module docstring), so that the maximum is the
+    norm row as the equality ``‖λ‖² = 1`` (the unit directions of ``unit_duals``, module
+    docstring; here a separate evaluation, not the blocks), so that the maximum is the
     signed distance, minus the depth where they overlap; that problem is not concave, so it
     is started from the geometric duals and from 16 directions, and the best is returned.
     """

@@ -66,13 +66,14 @@ class NMPCConfig(LayeredConfig):
     #: stage, one per stage for the drivable area, with an exact L1 penalty (docs/math.md 7),
     #: so that the NLP is feasible by construction
     soft: bool = True
-    #: *build* the dual norm rows as equalities (‖λ‖ = 1, ‖Aᵀλ‖ = 1; planners.collision):
-    #: the distance bound is then the signed distance, so that a soft plan's slack is how
-    #: deep its footprint is in a risk region or an obstacle and the penalty grows with the
-    #: depth; with ``≤ 1`` (the paper's, the default) the bound is never below 0 and a slack
-    #: never needs more than ``d_min``, however deep. Feasible plans are the same
-    #: (docs/math.md 7). Off by default: measured in the open area with walkers (README,
-    #: "The stress suite, measured"), IPOPT fails more often on the blocked cycles
+    #: *build* unit dual directions (λ/‖λ‖ with 1/2 ≤ ‖λ‖² ≤ 2; for fatrop ‖λ‖² = 1;
+    #: planners.collision): the distance bound is then the signed distance, so that a soft
+    #: plan's slack is how deep its footprint is in a risk region or an obstacle and the
+    #: penalty grows with the depth; with ``≤ 1`` (the paper's, the default) the bound is
+    #: never below 0 and a slack never needs more than ``d_min``, however deep. Feasible
+    #: plans are the same (docs/math.md 7). Off by default: measured (README, "The stress
+    #: suite, measured"), fewer fallbacks in the open area with walkers but fewer episodes
+    #: reaching the goal, and the paper's open area stalls at the gap
     signed_distance: bool = False
     w_ref: float = 1.0  #: α₁, jump penalty to the reference P_k (per m² / rad²)
     w_goal: float = 0.05  #: α₂, goal attraction (per m²)

@@ -123,6 +123,11 @@ class NMPCProblem:
         #: carry u_{k-1} as a state ``u_last{k}`` so that the cost is stage-separable (the
         #: structure-exploiting backends need a block-diagonal Hessian)
         self._lifted = cfg.backend != "ipopt"
+        #: the unit duals of ``signed_distance`` (planners.collision): the band for IPOPT and
+        #: sqp-rti, the equality ‖λ‖² = 1 for fatrop (it fails on the band's flat scale)
+        self._unit_duals = (
+            ("equality" if cfg.backend == "fatrop" else "band") if cfg.signed_distance else None
+        )
         self._guess_body = (
             footprint if isinstance(footprint, Polygon) else Polygon.rectangle(1e-6, 1e-6)
         )
@@ -346,7 +351,7 @@ class NMPCProblem:
             eps=cfg.eps,
             smooth=cfg.smooth,
             slack=self._slack(f"s_e{j}_{k}"),
-            unit_duals=cfg.signed_distance,
+            unit_duals=self._unit_duals,
         )
 
     def _polygon(self, j: int, k: int) -> ConstraintBlock:
@@ -369,7 +374,7 @@ class NMPCProblem:
             eps=cfg.eps,
             smooth=cfg.smooth,
             slack=self._slack(f"s_p{j}_{k}"),
-            unit_duals=cfg.signed_distance,
+            unit_duals=self._unit_duals,
         )
 
     # ------------------------------------------------------------------------ 5. solvers

@@ -15,6 +15,7 @@ from planners.collision import (
     dual_distance,
     ellipse_block,
     ellipse_dual_guess,
+    polygon_block,
     polygon_dual_guess,
 )
 from planners.risk import kappa
@@ -215,6 +216,74 @@ def test_signed_dual_distance_is_the_signed_distance_to_an_ellipse(
     assert signed == pytest.approx(exact, abs=2e-3)
     if exact < -0.05:  # overlapping: the relaxed bound is at most 0, whatever the depth
         assert dual_distance(EGO, pose, ell) <= 1e-6
+
+
+def _unit_rows(obstacle: Ellipse | Polygon, pose: np.ndarray, scale: float) -> np.ndarray:
+    """The rows of the ``unit_duals`` block at ``pose`` with the geometric duals, ``λ``
+    multiplied by ``scale`` (``μ`` as it is: it pairs with the unit direction)."""
+    t, th, mu = ca.SX.sym("t", 2), ca.SX.sym("th"), ca.SX.sym("mu", 4)
+    if isinstance(obstacle, Ellipse):
+        lam_v, mu_v = ellipse_dual_guess(EGO, pose, obstacle)
+        lam = ca.SX.sym("lam", 2)
+        blk = ellipse_block(
+            t,
+            th,
+            lam,
+            mu,
+            EGO.A,
+            EGO.b,
+            ca.DM(obstacle.center),
+            ca.DM(obstacle.shape),
+            1.0,
+            0.0,
+            eps=1e-12,
+            unit_duals="band",
+        )
+    else:
+        lam_v, mu_v = polygon_dual_guess(EGO, pose, obstacle)
+        lam = ca.SX.sym("lam", len(obstacle.b))
+        blk = polygon_block(
+            t,
+            th,
+            lam,
+            mu,
+            EGO.A,
+            EGO.b,
+            ca.DM(obstacle.A),
+            ca.DM(obstacle.b),
+            0.0,
+            unit_duals="band",
+        )
+    assert (blk.lbg[blk.distance_rows[-1] + 1], blk.ubg[blk.distance_rows[-1] + 1]) == (0.5, 2.0)
+    f = ca.Function("g", [t, th, lam, mu], [ca.vertcat(*blk.g)])
+    g = np.asarray(f(pose[:2], pose[2], scale * lam_v, mu_v)).ravel()
+    return np.delete(g, blk.distance_rows[-1] + 1)  # all but the norm row
+
+
+def test_unit_duals_names_its_forms() -> None:
+    t, lam, mu = ca.SX.sym("t", 2), ca.SX.sym("lam", 2), ca.SX.sym("mu", 4)
+    with pytest.raises(ValueError, match="'band' or 'equality'"):
+        ellipse_block(t, 0.0, lam, mu, EGO.A, EGO.b, ca.DM.zeros(2), ca.DM.eye(2), 1.0, 0.0,
+                      unit_duals="unit")  # fmt: skip
+
+
+@settings(max_examples=40, deadline=None)
+@given(pose=poses, cov=covariances(), poly=polygons(), scale=st.floats(0.71, 1.41))
+def test_unit_dual_blocks_do_not_depend_on_the_scale_of_lambda(
+    pose: np.ndarray, cov: np.ndarray, poly: Polygon, scale: float
+) -> None:
+    """``unit_duals`` blocks use ``λ/‖λ‖`` (``λ/‖Aᵀλ‖``) with the norm row a band ``[1/2, 2]``
+    away from the equality's stationary point at 0: anywhere in the band the distance bound
+    and the coupling rows are those of the unit direction, and at the geometric duals the
+    bound is the exact distance of a pose apart from the obstacle."""
+    ell = Ellipse(np.array([0.5, -0.5]), cov)
+    for obstacle in (ell, poly):
+        unit = _unit_rows(obstacle, pose, 1.0)
+        np.testing.assert_allclose(_unit_rows(obstacle, pose, scale), unit, atol=1e-9)
+        exact = distance(EGO.transformed(pose), obstacle)
+        if exact > 1e-3:  # apart: the geometric duals certify the distance itself
+            assert unit[0] == pytest.approx(exact, abs=1e-6)
+        np.testing.assert_allclose(unit[1:], 0.0, atol=1e-9)  # the coupling rows
 
 
 @settings(max_examples=40, deadline=None)
