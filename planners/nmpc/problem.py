@@ -124,7 +124,7 @@ class NMPCProblem:
         #: structure-exploiting backends need a block-diagonal Hessian)
         self._lifted = cfg.backend != "ipopt"
         #: the unit duals of ``signed_distance`` (planners.collision): the band for IPOPT and
-        #: sqp-rti, the equality ‖λ‖² = 1 for fatrop (it fails on the band's flat scale)
+        #: sqp-rti, the equality ‖λ‖² = 1 for fatrop (its solves failed with the band)
         self._unit_duals = (
             ("equality" if cfg.backend == "fatrop" else "band") if cfg.signed_distance else None
         )
