@@ -64,14 +64,14 @@ __all__ = [
 DEFAULT_EPS = 1e-6
 #: the band of the norm row with ``unit_duals="band"`` (``1/2 ≤ ‖λ‖² ≤ 2``; module docstring)
 _UNIT_BAND = (0.5, 2.0)
-UNIT_DUAL_FORMS = ("band", "equality")
+_UNIT_DUAL_FORMS = ("band", "equality")
 
 
 def _unit_form(unit_duals: str | None) -> tuple[bool, tuple[float, float]]:
     """``(normalise λ, the norm row's bounds)`` of a block's ``unit_duals``."""
     if unit_duals is None:
         return False, (-math.inf, 1.0)
-    if unit_duals not in UNIT_DUAL_FORMS:
+    if unit_duals not in _UNIT_DUAL_FORMS:
         raise ValueError(f"unit_duals must be None, 'band' or 'equality', got {unit_duals!r}")
     return (True, _UNIT_BAND) if unit_duals == "band" else (False, (1.0, 1.0))
 
