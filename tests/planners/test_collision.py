@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -12,6 +13,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
 from planners.collision import (
+    ConstraintBlock,
     dual_distance,
     ellipse_block,
     ellipse_dual_guess,
@@ -135,6 +137,16 @@ def test_ellipse_warm_start_from_centres_is_feasible() -> None:
     assert np.all(mu >= 0)
 
 
+def _ellipse_rows(
+    mean: np.ndarray, cov: np.ndarray, k: float, **options: Any
+) -> tuple[ConstraintBlock, Any]:
+    """``(block, g(t, θ, λ, μ))``: :func:`ellipse_block` for ``EGO`` with ``d_min = 0``."""
+    t, th = ca.SX.sym("t", 2), ca.SX.sym("th")
+    lam, mu = ca.SX.sym("lam", 2), ca.SX.sym("mu", 4)
+    blk = ellipse_block(t, th, lam, mu, EGO.A, EGO.b, ca.DM(mean), ca.DM(cov), k, 0.0, **options)
+    return blk, ca.Function("g", [t, th, lam, mu], [ca.vertcat(*blk.g)])
+
+
 @pytest.mark.parametrize("smooth", [False, True])
 def test_casadi_block_is_satisfied_exactly_at_distance(smooth: bool) -> None:
     """The symbolic block, evaluated at the geometric duals, reproduces the exact distance."""
@@ -144,23 +156,7 @@ def test_casadi_block_is_satisfied_exactly_at_distance(smooth: bool) -> None:
     k = kappa(0.1)
     ell = Ellipse(mean, k**2 * cov)
     lam_v, mu_v = ellipse_dual_guess(EGO, pose, ell)
-    t, th = ca.SX.sym("t", 2), ca.SX.sym("th")
-    lam, mu = ca.SX.sym("lam", 2), ca.SX.sym("mu", 4)
-    blk = ellipse_block(
-        t,
-        th,
-        lam,
-        mu,
-        EGO.A,
-        EGO.b,
-        ca.DM(mean),
-        ca.DM(cov),
-        k,
-        0.0,
-        eps=0.0 if smooth else 1e-12,
-        smooth=smooth,
-    )
-    f = ca.Function("g", [t, th, lam, mu], [ca.vertcat(*blk.g)])
+    blk, f = _ellipse_rows(mean, cov, k, eps=0.0 if smooth else 1e-12, smooth=smooth)
     g = np.asarray(f(pose[:2], pose[2], lam_v, mu_v)).ravel()
     exact = distance(EGO.transformed(pose), ell)
     if smooth:
@@ -221,41 +217,17 @@ def test_signed_dual_distance_is_the_signed_distance_to_an_ellipse(
 def _unit_rows(obstacle: Ellipse | Polygon, pose: np.ndarray, scale: float) -> np.ndarray:
     """The rows of the ``unit_duals`` block at ``pose`` with the geometric duals, ``λ``
     multiplied by ``scale`` (``μ`` as it is: it pairs with the unit direction)."""
-    t, th, mu = ca.SX.sym("t", 2), ca.SX.sym("th"), ca.SX.sym("mu", 4)
     if isinstance(obstacle, Ellipse):
         lam_v, mu_v = ellipse_dual_guess(EGO, pose, obstacle)
-        lam = ca.SX.sym("lam", 2)
-        blk = ellipse_block(
-            t,
-            th,
-            lam,
-            mu,
-            EGO.A,
-            EGO.b,
-            ca.DM(obstacle.center),
-            ca.DM(obstacle.shape),
-            1.0,
-            0.0,
-            eps=1e-12,
-            unit_duals="band",
-        )
+        blk, f = _ellipse_rows(obstacle.center, obstacle.shape, 1.0, eps=1e-12, unit_duals="band")
     else:
         lam_v, mu_v = polygon_dual_guess(EGO, pose, obstacle)
+        t, th, mu = ca.SX.sym("t", 2), ca.SX.sym("th"), ca.SX.sym("mu", 4)
         lam = ca.SX.sym("lam", len(obstacle.b))
-        blk = polygon_block(
-            t,
-            th,
-            lam,
-            mu,
-            EGO.A,
-            EGO.b,
-            ca.DM(obstacle.A),
-            ca.DM(obstacle.b),
-            0.0,
-            unit_duals="band",
-        )
+        A, b = ca.DM(obstacle.A), ca.DM(obstacle.b)
+        blk = polygon_block(t, th, lam, mu, EGO.A, EGO.b, A, b, 0.0, unit_duals="band")
+        f = ca.Function("g", [t, th, lam, mu], [ca.vertcat(*blk.g)])
     assert (blk.lbg[blk.distance_rows[-1] + 1], blk.ubg[blk.distance_rows[-1] + 1]) == (0.5, 2.0)
-    f = ca.Function("g", [t, th, lam, mu], [ca.vertcat(*blk.g)])
     g = np.asarray(f(pose[:2], pose[2], scale * lam_v, mu_v)).ravel()
     return np.delete(g, blk.distance_rows[-1] + 1)  # all but the norm row
 
