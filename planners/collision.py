@@ -23,9 +23,9 @@ the depth when they overlap) instead of its positive part, so that a slack on th
 side is the depth of the footprint in the (risk) region, not at most ``d_min`` (docs/math.md
 7). Every feasible pose stays feasible (a dual point with a positive objective, scaled to
 unit norm, keeps it at least as large). The band serves IPOPT and SQP-RTI: the equality's
-gradient ``2λ`` vanishes at ``λ = 0``, a stationary point where IPOPT's restorations ended,
-and the scale of ``λ`` inside the band changes nothing. fatrop gets the equality: its solves
-failed with the band (measured, docs/math.md 7).
+gradient ``2λ`` vanishes at ``λ = 0``, a stationary point and the likely end of IPOPT's
+failed restorations with it, and the scale of ``λ`` inside the band changes nothing. fatrop
+gets the equality: its solves failed with the band (measured, docs/math.md 7).
 
 ``smooth=True`` replaces the square root by the pair ``s ≥ 0``, ``s² ≥ κ² λᵀΣλ`` with
 ``s = λᵀ(t − μ) − μ_Bᵀ g − d_min`` (docs/math.md 2), which needs no ε.
