@@ -98,8 +98,11 @@ class NMPCConfig(LayeredConfig):
     #: from the path after a failure, a re-solve from a contingency), which needs more than a
     #: warm-started one; None: ``max_iter``
     max_iter_cold: int | None = None
-    #: CPU safety cap per solve (s); None: no cap. Far above a normal solve by default
-    max_cpu_time: float | None = 2.0
+    #: CPU safety cap per solve (s); None: no cap. By default far above what ``max_iter``
+    #: iterations cost, so that the iteration budget ends a solve, not the machine's load:
+    #: in the open area with walkers a cold solve that runs its 200 iterations takes 1–2 s
+    #: of CPU, longer on a busy machine
+    max_cpu_time: float | None = 20.0
     warm_start_multipliers: bool = True  #: pass shifted multipliers (lam_g, lam_x) to IPOPT
     ipopt_options: dict[str, Any] = field(default_factory=dict)  #: extra IPOPT options
     #: *build* the solver (README "Solver backends"): "ipopt" (IPOPT + MUMPS, the reference),
