@@ -341,6 +341,15 @@ def _evaluate(args: argparse.Namespace, argv: Sequence[str]) -> int:
             f"{first['seed']}: {first['error']}",
             file=sys.stderr,
         )
+    if res.capped and realtime is None:
+        hits = sum(int(r["cap_hits"]) for r in res.capped)
+        print(
+            f"warning: the CPU safety cap (NMPCConfig.max_cpu_time) stopped {hits} solve(s) in "
+            f"{len(res.capped)} episode(s): their outcome depends on how fast this machine ran "
+            'them; raise the cap (e.g. --policy-config \'{"nmpc": {"max_cpu_time": 60}}\') '
+            "for results set by the iteration budgets alone",
+            file=sys.stderr,
+        )
     if res.out is not None:
         kept = f" ({res.resumed} kept from the earlier run)" if res.resumed else ""
         print(f"wrote {len(res.rows)} rows to {res.out / 'episodes.csv'}{kept}, summary.json")

@@ -150,6 +150,27 @@ def test_policy_config_from_a_file(tmp_path: Path, capsys: pytest.CaptureFixture
     assert summary["policies"]["raltper"]["alpha"] == 0.2
 
 
+def test_a_run_the_cpu_cap_cut_short_says_so(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Solves stopped by the CPU safety cap make the outcome depend on the machine's speed:
+    the command says how many and how to raise the cap; by default (20 s) nothing is said."""
+    argv = ["evaluate", "--env", LANE, "--policy", "raltper", "--episodes", "1", "--backend"]
+    argv += ["serial", "--env-config", '{"max_steps": 3}', "--no-plots"]
+    capped = '{"horizon": 10, "nmpc": {"max_cpu_time": 1e-9}}'
+    assert main([*argv, "--policy-config", capped, "--out", str(tmp_path / "capped")]) == 0
+    err = capsys.readouterr().err
+    summary = json.loads((tmp_path / "capped" / "summary.json").read_text())
+    hits = summary["policies"]["raltper"]["cap_hits"]
+    assert hits >= 3  # every solve of the 3 steps
+    assert f"stopped {hits} solve(s) in 1 episode(s)" in err and "max_cpu_time" in err
+    plain = '{"horizon": 10}'
+    assert main([*argv, "--policy-config", plain, "--out", str(tmp_path / "plain")]) == 0
+    assert "safety cap" not in capsys.readouterr().err
+    summary = json.loads((tmp_path / "plain" / "summary.json").read_text())
+    assert summary["policies"]["raltper"]["cap_hits"] == 0
+
+
 def test_realtime_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["evaluate", "--env", LANE, "--policy", "random", "--episodes", "1", "--backend"]
     argv += ["serial", "--env-config", '{"max_steps": 9}', "--realtime", "--compute-model"]
