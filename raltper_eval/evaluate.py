@@ -77,15 +77,7 @@ class EvaluationResult:
         """The rows of episodes in which the CPU safety cap (``NMPCConfig.max_cpu_time``)
         stopped a solve: their outcome depends on how fast the machine ran them, not on the
         iteration budgets alone."""
-        return [r for r in self.rows if _positive(r.get("cap_hits"))]
-
-
-def _positive(value: Any) -> bool:
-    """A count read from a row: positive (a missing count, None or NaN is not)."""
-    try:
-        return float(value) > 0.0
-    except (TypeError, ValueError):
-        return False
+        return [r for r in self.rows if int(r.get("cap_hits") or 0) > 0]
 
 
 def label(name: str, alpha: float | None) -> str:
