@@ -189,6 +189,8 @@ class RaltperPlanner:
         self._evasive = [*self._retreat(), *self._escapes()]
         self._prev: PlanResult | None = None
         self._stored: Contingency | None = None
+        #: whether this cycle's decision was a wait (a feasible plan declined)
+        self._waited = False
         self._u_prev = np.zeros(self.model.nu)
         self._seed_from_path = True
         self._checked_input = False
@@ -537,6 +539,7 @@ class RaltperPlanner:
         (the least-violating soft plan), "brake" or "continuation" (an unverified one: the
         kept contingency, backing off or an evasive one; see the module docstring)."""
         cfg, model, dt = self.config, self.model, self.dt
+        self._waited = False
         feasible = self._passes(res, obstacles)
         stored, self._stored = self._stored, None
         nothing = np.zeros((0, model.nu))
@@ -581,6 +584,7 @@ class RaltperPlanner:
             self.stats["waits" if feasible else "contingencies"] += 1
             self.stats["reseed_waits"] += int(reseeded)
             self.stats["fallbacks"] += int(not feasible)
+            self._waited = feasible
             self._stored = Contingency(now.kind, now.states, now.controls[1:], True)
             return res, now.controls[0], np.vstack([x0, now.states]), now.controls, "contingency"
         if feasible:  # no contingency verifies, from here or after the plan: run the plan
@@ -685,6 +689,7 @@ class RaltperPlanner:
             "fallback": fallback,
             "fallback_kind": decision if fallback else None,
             "decision": decision,
+            "wait": decision == "contingency" and self._waited,
             "intervened": False,
             "iterations": 0 if res is None else res.iterations,
             "solve_ms": 0.0 if res is None else res.solve_ms,

@@ -428,7 +428,9 @@ def test_the_fallbacks_are_counted_by_what_ran() -> None:
     that ran — a verified contingency, the soft plan, braking or an unverified continuation
     — and to no other; a step without one (a plan, or a wait: a declined plan whose verified
     contingency runs) adds to none, so the four counts sum to ``fallbacks``; this stretch
-    has fallbacks of at least two kinds."""
+    has fallbacks of at least two kinds. ``last_info["wait"]`` is set exactly on the steps
+    that add a wait, ``last_info["fallback"]`` exactly on those that add a fallback or a
+    wait."""
     from planners import RaltperConfig
 
     env = gym.make("RaltperLaneErratic-v0")
@@ -439,7 +441,9 @@ def test_the_fallbacks_are_counted_by_what_ran() -> None:
     for _ in range(45):
         action, _ = policy.predict(obs)
         info, stats = policy.last_info[0], policy.stats()[0]
-        added = {key: stats[key] - before.get(key, 0) for key in ("fallbacks", *keys)}
+        added = {key: stats[key] - before.get(key, 0) for key in ("fallbacks", "waits", *keys)}
+        assert info["wait"] == bool(added["waits"]), (info["decision"], added)
+        assert info["fallback"] == bool(added["fallbacks"] or added["waits"])
         expected = dict.fromkeys(keys, 0)
         if added["fallbacks"]:
             assert added["fallbacks"] == 1 and info["fallback"]
@@ -452,4 +456,5 @@ def test_the_fallbacks_are_counted_by_what_ran() -> None:
     stats = policy.stats()[0]
     assert sum(stats[key] for key in keys) == stats["fallbacks"]
     assert sum(stats[key] > 0 for key in keys) >= 2, stats
+    assert stats["waits"] > 0, stats  # the stretch has a wait too
     env.close()
