@@ -17,7 +17,9 @@ planner does not know which one runs (README "Solver backends"):
   evaluated there), after ``rti_max_iter`` iterations, gives ``success=False``, so the
   planner's fallback runs. With ``rti_dual_repair``, before the check, a distance block the
   step left violated gets the geometric duals of its new pose where they reduce its
-  violation (the poses are not touched). A cold start (no multipliers) is solved to
+  violation (the poses are not touched). With ``rti_rescue`` a cycle whose iterations end
+  without an accepted iterate is solved by IPOPT warm-started from the same guess and
+  multipliers before ``success=False``. A cold start (no multipliers) is solved to
   convergence by IPOPT.
 
 With ``NMPCConfig.codegen`` each backend compiles its functions to C once
@@ -29,7 +31,7 @@ from __future__ import annotations
 import math
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar, Protocol
 
 import casadi as ca
@@ -470,7 +472,8 @@ class SqpRtiBackend(SolverBackend):
         self._init_rows = problem.g_slice("init")
         self._x0_cols = problem.w_slice("x0")
         self._p_x0 = problem._p_index["x0"]
-        self._cold: IpoptBackend | None = None
+        #: IPOPT for the cold starts (and, with ``rti_rescue``, the rescues: warm-started)
+        self._ipopt: IpoptBackend | None = None
         self._prepared: dict[str, Any] | None = None
         sizes = [len(b.rows) for b in self._blocks]
         self._block_rows = np.concatenate([b.rows for b in self._blocks] or [np.zeros(0, int)])
@@ -528,6 +531,7 @@ class SqpRtiBackend(SolverBackend):
             # g(w̄) of the initial-state rows is x̄_0 − x̂_0: linear in the measurement
             lin["g"][self._init_rows] = lin["w"][self._x0_cols] - np.asarray(x0, dtype=float)
         iterations, status = 0, "rti_qp_failed"
+        start = lin
         w, lam_g, lam_x = lin["w"], lin["lam_g"], lin["lam_x"]
         cost, ok = math.nan, False
         while True:
@@ -548,6 +552,18 @@ class SqpRtiBackend(SolverBackend):
                 break
             lin = self._linearise(p, lin["lbg"], w, lam_g, lam_x)
         ms = 1e3 * (time.perf_counter() - t0)
+        if not ok and cfg.rti_rescue:
+            rescue = self._ipopt_backend().solve(
+                p, start["lbg"], start["w"], start["lam_g"], start["lam_x"]
+            )
+            return replace(
+                rescue,
+                status=f"rti_rescue:{rescue.status}",
+                iterations=iterations + rescue.iterations,
+                solve_ms=prep_ms + ms + rescue.solve_ms,
+                prep_ms=prep_ms,
+                feedback_ms=ms + rescue.solve_ms,
+            )
         return self._result(
             w,
             lam_g,
@@ -629,6 +645,12 @@ class SqpRtiBackend(SolverBackend):
         worst = max(float(np.max(viol_g, initial=0.0)), float(np.max(viol_w, initial=0.0)))
         return worst if np.isfinite(worst) else math.inf
 
+    def _ipopt_backend(self) -> IpoptBackend:
+        """The IPOPT of the cold starts and rescues, built on first use."""
+        if self._ipopt is None:
+            self._ipopt = IpoptBackend(self.problem, warm=self.config.rti_rescue)
+        return self._ipopt
+
     # ------------------------------------------------------------------ one call
     def solve(
         self,
@@ -641,9 +663,7 @@ class SqpRtiBackend(SolverBackend):
         if lam_g0 is None or lam_x0 is None:
             # a cold start: no previous solution to iterate from, so solve to convergence
             # (IPOPT: fatrop failed 299 of 300 cold starts in the paper open area)
-            if self._cold is None:
-                self._cold = IpoptBackend(self.problem, warm=False)
-            return self._cold.solve(p, lbg, w0)
+            return self._ipopt_backend().solve(p, lbg, w0)
         self.prepare(p, lbg, w0, lam_g0, lam_x0)
         return self.feedback()
 

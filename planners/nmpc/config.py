@@ -142,6 +142,13 @@ class NMPCConfig(LayeredConfig):
     #: default: fewer QPs and fallbacks, but the accepted iterates are less converged and the
     #: closed loop slower to the goal (measured: README "Solver backends")
     rti_dual_repair: bool = False
+    #: sqp-rti: where the real-time iterations end without an accepted iterate (a failed
+    #: QP, or a constraint still violated after ``rti_max_iter``), solve the cycle's NLP with
+    #: IPOPT warm-started from the same shifted guess and multipliers before giving
+    #: ``success=False`` (the planner's fallback runs only if IPOPT fails too). Off: the
+    #: planner's fallback at once, whose re-solve is IPOPT's cold start from the contingency
+    #: (measured: README "Solver backends")
+    rti_rescue: bool = False
     fatrop_mu_init: float = 0.1  #: fatrop's initial barrier parameter (it has no dual warm start)
 
     def __post_init__(self) -> None:
@@ -187,6 +194,8 @@ class NMPCConfig(LayeredConfig):
             raise TypeError(f"codegen must be True or False, got {self.codegen!r}")
         if not isinstance(self.rti_dual_repair, bool):
             raise TypeError(f"rti_dual_repair must be True or False, got {self.rti_dual_repair!r}")
+        if not isinstance(self.rti_rescue, bool):
+            raise TypeError(f"rti_rescue must be True or False, got {self.rti_rescue!r}")
         if self.codegen_dir is not None and not isinstance(self.codegen_dir, str):
             raise TypeError(f"codegen_dir must be a path string or None, got {self.codegen_dir!r}")
         if isinstance(self.rti_max_iter, bool) or int(self.rti_max_iter) < 1:

@@ -70,6 +70,31 @@ def test_every_backend_drives_the_lane_without_collision() -> None:
         assert solved >= 0.8 * planner.stats["solves"], backend
 
 
+def test_sqp_rti_rescue_drives_the_lane() -> None:
+    """With one QP a cycle and ``rti_rescue``, the cycles the QP leaves violated are solved by
+    warm IPOPT in the closed loop: the lane episode ends at the goal, without collision, with
+    rescued plans executed and every rescue's result reported under its own status."""
+    env = gym.make("RaltperLane-v0")
+    nmpc = NMPCConfig(
+        backend="sqp-rti", rti_hessian="gauss-newton", rti_max_iter=1, rti_rescue=True
+    )
+    policy = RaltperPolicy.from_env(env, RaltperConfig(nmpc=nmpc))
+    obs, _ = env.reset(seed=0)
+    statuses: list[str] = []
+    for _ in range(250):
+        action, _ = policy.predict(obs)
+        li = policy.last_info[0]
+        statuses.append(li["status"])
+        obs, _, term, trunc, info = env.step(action)
+        assert not info["collision"]
+        if term or trunc:
+            break
+    assert info["is_success"]
+    rescued = [s for s in statuses if s.startswith("rti_rescue:")]
+    assert rescued and "rti_solved" in statuses
+    assert all(s != "rti_constraints_violated" for s in statuses)
+
+
 def test_backends_solve_the_same_nlp() -> None:
     """IPOPT on the base layout and fatrop / sqp-rti on the carried one agree on the plan."""
     x = np.zeros(3)
@@ -172,6 +197,54 @@ def test_sqp_rti_rejects_an_iterate_that_violates_the_constraints() -> None:
     prob4 = NMPCProblem(prob.model, prob.footprint, more)
     res4 = prob4.solve(p, lbg, bent, lam_g0, lam_x0)
     assert res4.success and 1 < res4.iterations <= 4
+
+
+def test_sqp_rti_rescues_a_failed_iteration_with_warm_ipopt() -> None:
+    """With ``rti_rescue`` the cycle whose one iteration leaves g violated (the bent guess
+    above) is solved by IPOPT warm-started from the same guess and multipliers: the result
+    is IPOPT's own warm solve from that start, its iterations and time added to the QP's."""
+    prob = _problem("sqp-rti", rti_max_iter=1, rti_rescue=True)
+    x = np.zeros(3)
+    prev = prob.solve(*_cycle(prob, x))
+    assert prev.success and prev.status == "Solve_Succeeded"  # the cold start: IPOPT's
+    p, lbg, w0, lam_g0, lam_x0 = _cycle(prob, x, prev)
+    bent = w0.copy()
+    for k in range(1, N + 1):
+        bent[prob.w_slice(f"x{k}")[2]] += 0.1 * k
+    res = prob.solve(p, lbg, bent, lam_g0, lam_x0)
+    ipopt = IpoptBackend(prob).solve(p, lbg, bent, lam_g0, lam_x0)
+    assert ipopt.success
+    assert res.success and res.status == f"rti_rescue:{ipopt.status}"
+    g = prob.backend._eval(res.w, p)[1]  # type: ignore[attr-defined]
+    assert max(np.max(lbg - g), np.max(g - prob._ubg)) <= prob.config.constr_viol_tol
+    np.testing.assert_allclose(res.w, ipopt.w, atol=1e-8)
+    assert res.iterations == 1 + ipopt.iterations
+    assert res.solve_ms == pytest.approx(res.prep_ms + res.feedback_ms)
+    assert res.feedback_ms > 0 and res.prep_ms > 0
+    # a failed QP is rescued too; without the rescue the same cycle fails
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+
+    class FailingQP:
+        name = "failing"
+
+        def solve(self, *args: Any) -> Any:
+            return None
+
+    backend.qp = FailingQP()
+    rescued = prob.solve(p, lbg, w0, lam_g0, lam_x0)
+    assert rescued.success and rescued.status.startswith("rti_rescue:")
+    plain = _problem("sqp-rti", rti_max_iter=1)
+    plain.solve(*_cycle(plain, x))
+    plain.backend.qp = FailingQP()  # type: ignore[attr-defined]
+    failed = plain.solve(p, lbg, w0, lam_g0, lam_x0)
+    assert not failed.success and failed.status == "rti_qp_failed"
+    # a rescue that fails too reports the failure, so the planner's fallback runs
+    short = _problem("sqp-rti", rti_max_iter=1, rti_rescue=True, max_iter=1, max_iter_cold=300)
+    short.solve(*_cycle(short, x))
+    lost = short.solve(p, lbg, bent, lam_g0, lam_x0)
+    assert not lost.success and lost.status == "rti_rescue:Maximum_Iterations_Exceeded"
+    assert lost.iterations == 2
 
 
 def test_sqp_rti_repairs_the_duals_a_step_leaves_off() -> None:

@@ -42,6 +42,9 @@ def test_rti_settings_are_checked() -> None:
         NMPCConfig(max_iter_cold=0)
     with pytest.raises(TypeError, match="rti_dual_repair"):
         NMPCConfig(rti_dual_repair=1)  # type: ignore[arg-type]
+    assert NMPCConfig().rti_rescue is False
+    with pytest.raises(TypeError, match="rti_rescue must be True or False"):
+        NMPCConfig(rti_rescue="yes")  # type: ignore[arg-type]
 
 
 def test_codegen_settings_are_checked() -> None:
