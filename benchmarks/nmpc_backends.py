@@ -13,10 +13,11 @@
    and max |Δu₀| against IPOPT's plan of the same cycle; "p99 warm" leaves out each
    episode's first, cold cycle (no multipliers: sqp-rti solves it with IPOPT). sqp-rti also
    reports its preparation and feedback medians; "dual repair" is gauss-newton with
-   ``rti_dual_repair=True``; "qp_far_blocks False" is the fastest setting with the far
-   distance blocks kept in its QPs (only the rows screened), "qp_screen None" with every
-   inequality row in its QPs, "piqp-casadi" with CasADi's PIQP plugin instead of PIQP's own
-   package (every row too), for the comparisons in the same run.
+   ``rti_dual_repair=True``; "rescue" is gauss-newton with ``rti_rescue=True`` (IPOPT,
+   warm-started, where the iterations fail); "qp_far_blocks False" is the fastest setting
+   with the far distance blocks kept in its QPs (only the rows screened), "qp_screen None"
+   with every inequality row in its QPs, "piqp-casadi" with CasADi's PIQP plugin instead of
+   PIQP's own package (every row too), for the comparisons in the same run.
 2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
    area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
    check of every executed plan (the footprint at each planned pose against each risk
@@ -72,6 +73,10 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     (
         "sqp-rti gauss-newton, dual repair",
         {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "rti_dual_repair": True},
+    ),
+    (
+        "sqp-rti gauss-newton, rescue",
+        {"backend": "sqp-rti", "rti_hessian": "gauss-newton", "rti_rescue": True},
     ),
 )
 #: replayed only, for the comparisons in the same run: the fastest setting with the far
