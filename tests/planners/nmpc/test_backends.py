@@ -31,6 +31,19 @@ def _walker(x: float = 5.0, y: float = 0.4) -> EllipseSlot:
     return EllipseSlot(np.tile([x, y], (N, 1)), np.tile(np.eye(2) * 0.01, (N, 1, 1)), 2.0, 0.35)
 
 
+class _FailingQP:
+    """A QP solver that reports a failure on a QP that ``real``, the backend's own, solves."""
+
+    name = "failing"
+
+    def __init__(self, real: Any) -> None:
+        self.real = real
+
+    def solve(self, *args: Any) -> Any:
+        assert self.real.solve(*args) is not None  # the real QP solves it
+        return None  # and this one reports a failure
+
+
 def _cycle(
     prob: NMPCProblem, x: np.ndarray, prev: Any = None, slots: list[EllipseSlot] | None = None
 ) -> tuple[Any, ...]:
@@ -164,14 +177,7 @@ def test_sqp_rti_reports_a_failed_qp() -> None:
     prev = prob.solve(*_cycle(prob, x))
     real = backend.qp
 
-    class FailingQP:
-        name = "failing"
-
-        def solve(self, *args: Any) -> Any:
-            assert real.solve(*args) is not None  # the real QP solves it
-            return None  # and this one reports a failure
-
-    backend.qp = FailingQP()
+    backend.qp = _FailingQP(real)
     res = prob.solve(*_cycle(prob, x, prev))
     assert not res.success and not res.feasible
     assert res.status == "rti_qp_failed"
@@ -224,19 +230,12 @@ def test_sqp_rti_rescues_a_failed_iteration_with_warm_ipopt() -> None:
     # a failed QP is rescued too; without the rescue the same cycle fails
     backend = prob.backend
     assert isinstance(backend, SqpRtiBackend)
-
-    class FailingQP:
-        name = "failing"
-
-        def solve(self, *args: Any) -> Any:
-            return None
-
-    backend.qp = FailingQP()
+    backend.qp = _FailingQP(backend.qp)
     rescued = prob.solve(p, lbg, w0, lam_g0, lam_x0)
     assert rescued.success and rescued.status.startswith("rti_rescue:")
     plain = _problem("sqp-rti", rti_max_iter=1)
     plain.solve(*_cycle(plain, x))
-    plain.backend.qp = FailingQP()  # type: ignore[attr-defined]
+    plain.backend.qp = _FailingQP(plain.backend.qp)  # type: ignore[attr-defined]
     failed = plain.solve(p, lbg, w0, lam_g0, lam_x0)
     assert not failed.success and failed.status == "rti_qp_failed"
     # a rescue that fails too reports the failure, so the planner's fallback runs
