@@ -74,6 +74,9 @@ class SafetyCheck:
         # bounding circles (centre, radius) of the static obstacles and of the footprint: a
         # pair whose circles are far apart needs no exact distance (docs/math.md 8)
         self._static_circles = [_circle(shape) for shape in self._static]
+        # the risk regions of the last checked cycle's obstacles, by slot (SafetyCheck._regions)
+        self._cycle: CycleObstacles | None = None
+        self._cache: dict[int, _Regions] = {}
         #: how far the footprint reaches from the reference point (m)
         self.reach = (
             float(footprint.radius)
@@ -101,9 +104,13 @@ class SafetyCheck:
         ``long=False`` uses the horizon slots (the NLP's own constraints); ``long=True`` the
         contingency-horizon predictions and the stop hypotheses (``CycleObstacles.stopped``).
         Steps beyond the predictions use their last step. ``stop_early`` returns at the first
-        violating step (its margin is then the worst one seen so far).
+        violating step (its margin is then the worst one seen so far). The risk regions are
+        built once per ``obstacles`` object and reused by the checks that follow against it
+        (the cycle's continuations), so its predictions must not change in place between
+        them.
         """
         area = self.scenario.drivable
+        states = np.asarray(states, dtype=float)
         worst = np.inf
         first: int | None = None
         dynamic: Sequence[EllipseSlot | PolygonSlot] = ()
@@ -113,25 +120,30 @@ class SafetyCheck:
                 if long
                 else [s for s in obstacles.slots if s is not None]
             )
-        radii = [_car_radius(slot) if isinstance(slot, PolygonSlot) else 0.0 for slot in dynamic]
+        # the bounding-circle lower bounds of every step at once; the loop below computes an
+        # exact distance only where that bound is within _FAR of d_min (or static_margin)
+        static_lower = [
+            np.hypot(states[:, 0] - c[0], states[:, 1] - c[1]) - r - self.reach
+            for c, r in self._static_circles
+        ]
+        regions = [(r, *r.lower(states, self.reach)) for r in self._regions(dynamic, obstacles)]
         hard: int | None = None
-        for k, x in enumerate(np.asarray(states, dtype=float)):
+        for k, x in enumerate(states):
             ego, corners, inner = self._body(x[:3])
             # the drivable area is checked to the env's own tolerance (1e-6 m), not _TOL: a
             # corner 1 mm outside already ends an episode
             margins = [float(np.min(area.b - inner - corners @ area.A.T)) - _TOL + _AREA_TOL]
-            for shape, (c, r) in zip(self._static, self._static_circles, strict=True):
-                lower = float(np.hypot(x[0] - c[0], x[1] - c[1])) - r - self.reach
-                if lower - self.static_margin > _FAR:
-                    margins.append(lower - self.static_margin)  # a lower bound, far from 0
+            for shape, lower in zip(self._static, static_lower, strict=True):
+                far = float(lower[k]) - self.static_margin
+                if far > _FAR:
+                    margins.append(far)  # a lower bound, far from 0
                 else:
                     margins.append(distance(ego, shape) - self.static_margin)
             if hard is None and min(margins) < -_TOL:
                 hard = k + 1
-            margins += [
-                _dynamic_margin(ego, slot, k, x, self.reach, radius)
-                for slot, radius in zip(dynamic, radii, strict=True)
-            ]
+            for region, rows, lower in regions:
+                far = float(lower[k])
+                margins.append(far if far > _FAR else region.margin(ego, int(rows[k])))
             m = min(margins)
             worst = min(worst, m)
             if m < -_TOL and first is None:
@@ -147,14 +159,31 @@ class SafetyCheck:
         contingency-horizon predictions), or None."""
         if obstacles is None or not obstacles.long:
             return None
-        means = [replace(slot, kappa=0.0) for slot, _ in obstacles.long]
-        radii = [_car_radius(slot) if isinstance(slot, PolygonSlot) else 0.0 for slot in means]
-        for k, x in enumerate(np.asarray(states, dtype=float)):
+        states = np.asarray(states, dtype=float)
+        means = [_Regions(replace(slot, kappa=0.0)) for slot, _ in obstacles.long]
+        regions = [(r, *r.lower(states, self.reach)) for r in means]
+        for k, x in enumerate(states):
             ego, _, _ = self._body(x[:3])
-            for slot, radius in zip(means, radii, strict=True):
-                if _dynamic_margin(ego, slot, k, x, self.reach, radius) < -_TOL:
+            for region, rows, lower in regions:
+                far = float(lower[k])
+                if (far if far > _FAR else region.margin(ego, int(rows[k]))) < -_TOL:
                     return k + 1
         return None
+
+    def _regions(
+        self, slots: Sequence[EllipseSlot | PolygonSlot], obstacles: CycleObstacles | None
+    ) -> list[_Regions]:
+        """The risk regions of ``slots``, kept for the cycle's other checks (they are built
+        anew when ``obstacles`` is not the previous check's)."""
+        if obstacles is not self._cycle:
+            self._cycle, self._cache = obstacles, {}
+        out = []
+        for slot in slots:
+            hit = self._cache.get(id(slot))
+            if hit is None or hit.slot is not slot:
+                hit = self._cache[id(slot)] = _Regions(slot)
+            out.append(hit)
+        return out
 
 
 def _circle(shape: Shape) -> tuple[np.ndarray, float]:
@@ -175,34 +204,55 @@ def _car_radius(slot: PolygonSlot) -> float:
     return float(body.circumradius(np.zeros(2))) + float(np.max(grow, initial=0.0)) * math.sqrt(2)
 
 
-def _dynamic_margin(
-    ego: Polygon | Disk,
-    slot: EllipseSlot | PolygonSlot,
-    k: int,
-    x: np.ndarray,
-    reach: float,
-    car_radius: float = 0.0,
-) -> float:
-    """Distance (m) from the ego to the slot's κ-risk region at prediction row ``k``, minus
-    its d_min (a lower bound from bounding circles when that is already far from 0)."""
-    if isinstance(slot, EllipseSlot):
-        kk = min(k, len(slot.means) - 1)
-        S = slot.kappa**2 * slot.covs[kk] + 1e-9 * np.eye(2)
-        m = slot.means[kk]
-        radius = float(np.sqrt(np.max(np.linalg.eigvalsh(S))))
-        lower = float(np.hypot(x[0] - m[0], x[1] - m[1])) - radius - reach - slot.d_min
-        if lower > _FAR:
-            return lower
-        return distance(ego, Ellipse(m, S)) - slot.d_min
-    kk = min(k, len(slot.centers) - 1)
-    c = slot.centers[kk]
-    lower = float(np.hypot(x[0] - c[0], x[1] - c[1])) - car_radius - reach - slot.d_min
-    if lower > _FAR:
-        return lower
-    # the car at its mean, each face pushed out by its κ-σ risk margin (docs/math.md 3)
-    grow = slot.kappa * np.sqrt(np.einsum("ij,jk,ik->i", slot.A, slot.covs[kk], slot.A))
-    car = Polygon.from_halfspaces(slot.A, slot.b + slot.A @ c + grow)
-    return distance(ego, car) - slot.d_min
+class _Regions:
+    """A dynamic obstacle's κ-risk regions, one per prediction row (a walker's κ-ellipse, a
+    car's κ-σ-inflated rectangle), with a bounding radius of each about its centre. The same
+    regions serve every state sequence checked against the cycle's predictions, so each
+    exact region is built once, on first use."""
+
+    def __init__(self, slot: EllipseSlot | PolygonSlot) -> None:
+        self.slot = slot
+        self.shapes: np.ndarray | None  #: a walker's κ-ellipse shape matrices; None for a car
+        if isinstance(slot, EllipseSlot):
+            self.centres = np.asarray(slot.means, dtype=float)
+            self.shapes = slot.kappa**2 * np.asarray(slot.covs, dtype=float) + 1e-9 * np.eye(2)
+            self.radius: np.ndarray | float = np.sqrt(
+                np.max(np.linalg.eigvalsh(self.shapes), axis=-1)
+            )
+        else:
+            self.centres, self.shapes = np.asarray(slot.centers, dtype=float), None
+            self.radius = _car_radius(slot)
+        self._exact: list[Ellipse | Polygon | None] = [None] * len(self.centres)
+
+    def lower(self, states: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """For ``states[k]`` as plan step ``k + 1``: the prediction row of each step (steps
+        beyond the predictions use the last one) and a lower bound on the distance from the
+        footprint (reaching ``reach`` m from the reference point) to its region, minus
+        d_min (m)."""
+        rows = np.minimum(np.arange(len(states)), len(self.centres) - 1)
+        c = self.centres[rows]
+        radius = self.radius[rows] if isinstance(self.radius, np.ndarray) else self.radius
+        dist = np.hypot(states[:, 0] - c[:, 0], states[:, 1] - c[:, 1])
+        return rows, dist - radius - reach - self.slot.d_min
+
+    def margin(self, ego: Polygon | Disk, row: int) -> float:
+        """The exact distance (m) from the ego to the region of prediction row ``row``,
+        minus d_min."""
+        region = self._exact[row]
+        if region is None:
+            slot = self.slot
+            if self.shapes is not None:
+                region = Ellipse(self.centres[row], self.shapes[row])
+            else:
+                assert isinstance(slot, PolygonSlot)
+                # the car at its mean, each face pushed out by its κ-σ risk margin
+                # (docs/math.md 3)
+                grow = slot.kappa * np.sqrt(
+                    np.einsum("ij,jk,ik->i", slot.A, slot.covs[row], slot.A)
+                )
+                region = Polygon.from_halfspaces(slot.A, slot.b + slot.A @ self.centres[row] + grow)
+            self._exact[row] = region
+        return distance(ego, region) - self.slot.d_min
 
 
 def braking(model: VehicleModel, x: np.ndarray, steps: int, dt: float) -> tuple[np.ndarray, ...]:
@@ -225,9 +275,16 @@ def continuation(
     s = np.asarray(x, dtype=float)
     head = np.asarray(head, dtype=float).reshape(-1, model.nu)
     for k in range(steps):
-        u = model.clip_control(head[k]) if k < len(head) else model.stopping_control(s, dt)
-        s = model.step(s, u, dt)
-        states[k], controls[k] = s, u
+        stopping = k >= len(head)
+        u = model.stopping_control(s, dt) if stopping else model.clip_control(head[k])
+        nxt = model.step(s, u, dt)
+        states[k], controls[k] = nxt, u
+        if stopping and nxt.tobytes() == s.tobytes():
+            # at a standstill: the stopping control is the state's alone, so every later
+            # step repeats this one exactly
+            states[k + 1 :], controls[k + 1 :] = nxt, u
+            break
+        s = nxt
     return states, controls
 
 

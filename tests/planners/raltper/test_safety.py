@@ -3,11 +3,14 @@ kept contingency is risk-feasible (checked here independently with the exact geo
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import raltper_gym  # noqa: F401
 from planners import RaltperPolicy
@@ -27,6 +30,27 @@ def test_braking_stops_a_differential_drive_at_once_and_a_bicycle_within_its_bou
     assert states[3, 3] == pytest.approx(0.0, abs=1e-12)  # 2 m/s at 5 m/s² in 0.4 s
     assert np.all(np.diff(states[:, 0]) >= -1e-12)  # never reverses
     np.testing.assert_allclose(states[4:, :3], np.tile(states[3, :3], (6, 1)))
+
+
+@given(st.integers(0, 2**32 - 1))
+@settings(max_examples=30, deadline=None)
+def test_a_continuation_is_its_step_by_step_rollout(seed: int) -> None:
+    """Property: a continuation (a drawn head of controls, then braking) equals, bit for bit,
+    the model stepped one control at a time — also where it stops early at a standstill and
+    fills the remaining steps."""
+    rng = np.random.default_rng(seed)
+    for model, x in (
+        (DifferentialDrive(), np.array([*rng.uniform(0, 10, 2), rng.uniform(-3, 3)])),
+        (KinematicBicycle(), np.array([*rng.uniform(0, 10, 2), *rng.uniform([-3, 0], [3, 4])])),
+    ):
+        head = rng.uniform(-3, 3, (int(rng.integers(0, 12)), model.nu))
+        steps, dt = int(rng.integers(1, 60)), 0.1
+        states, controls = continuation(model, x, head, steps, dt)
+        s = x
+        for k in range(steps):
+            u = model.clip_control(head[k]) if k < len(head) else model.stopping_control(s, dt)
+            s = model.step(s, u, dt)
+            assert states[k].tobytes() == s.tobytes() and controls[k].tobytes() == u.tobytes()
 
 
 def test_exact_check_reports_the_first_violating_step() -> None:
@@ -147,6 +171,90 @@ def test_bounding_circles_never_change_the_verdict() -> None:
         bad = [k + 1 for k, m in enumerate(margins) if m < -1e-3]
         assert fast.ok == (not bad)
         assert fast.first_violation == (bad[0] if bad else None)
+
+
+def _moving_slots(rng: np.random.Generator, rows: int) -> tuple[Any, Any]:
+    """A walker and a car whose means drift and whose covariances grow over ``rows`` rows."""
+    from planners.nmpc import EllipseSlot, PolygonSlot
+
+    t = np.arange(rows)[:, None]
+    walker_means = rng.uniform(2, 10, 2) + t * rng.uniform(-0.3, 0.3, 2)
+    root = rng.normal(0.0, 0.1, (2, 2))
+    walker_covs = (1 + 0.3 * t[:, :, None]) * (root @ root.T + 0.01 * np.eye(2))
+    walker = EllipseSlot(walker_means, walker_covs, float(rng.uniform(0.5, 3)), 0.35)
+    body = Polygon.rectangle(3.0, 1.5, heading=float(rng.uniform(-3, 3)))
+    car_means = rng.uniform(2, 10, 2) + t * rng.uniform(-0.3, 0.3, 2)
+    car_covs = (1 + t[:, :, None]) * 0.01 * np.eye(2)
+    car = PolygonSlot(body.A, body.b, car_means, car_covs, float(rng.uniform(0.5, 3)), 0.2)
+    return walker, car
+
+
+@given(st.integers(0, 2**32 - 1))
+@settings(max_examples=30, deadline=None)
+def test_the_check_equals_a_brute_force_exact_check(seed: int) -> None:
+    """Property: on random states and moving, growing risk regions with fewer prediction rows
+    than states (the last row holds), the check's verdict, first violation and first
+    certain failure are a brute-force exact check's, and its worst margin is the exact worst
+    one wherever that is within 1 m (beyond, a lower bound above 1 m); ``first_contact`` is
+    the first step within d_min of a predicted mean."""
+    from planners.raltper.tracking import CycleObstacles
+    from raltper_gym.scenarios import open_area_paper
+
+    rng = np.random.default_rng(seed)
+    sc = open_area_paper()
+    walls_only = rng.random() < 0.5  # then the risk regions decide more of the verdicts
+    if walls_only:
+        sc = replace(sc, static_obstacles=())
+    check = SafetyCheck(sc, sc.footprint, static_margin=0.05)
+    n, rows = int(rng.integers(1, 9)), int(rng.integers(1, 12))
+    walker, car = _moving_slots(rng, rows)
+    obstacles = CycleObstacles(
+        [],
+        [(walker, None), (car, None)],  # type: ignore[list-item]
+        np.zeros((0, rows, 2)),
+        np.zeros((0, rows, 2, 2)),
+        np.zeros(0),
+        np.zeros(0, int),
+        1.0,
+        0.1,
+        0,
+    )
+    low = 2.5 if walls_only else 1.0
+    xy = rng.uniform(low, 12 - low, (n, 2))
+    states = np.column_stack([xy, rng.uniform(-3, 3, n)])
+
+    def regions(kappa_w: float, kappa_c: float, k: int) -> tuple[Ellipse, Polygon]:
+        r = min(k, rows - 1)
+        ellipse = Ellipse(walker.means[r], kappa_w**2 * walker.covs[r] + 1e-9 * np.eye(2))
+        grow = kappa_c * np.sqrt(np.einsum("ij,jk,ik->i", car.A, car.covs[r], car.A))
+        return ellipse, Polygon.from_halfspaces(car.A, car.b + car.A @ car.centers[r] + grow)
+
+    hard, risky, contact = [], [], []
+    for k, x in enumerate(states):
+        ego = sc.footprint.transformed(x)
+        m = [float(np.min(sc.drivable.b - ego.vertices @ sc.drivable.A.T)) - 1e-3 + 1e-6]
+        m += [distance(ego, s) - 0.05 for s in sc.static_obstacles]
+        hard.append(min(m))
+        ellipse, inflated = regions(walker.kappa, car.kappa, k)
+        risky.append(min([*m, distance(ego, ellipse) - 0.35, distance(ego, inflated) - 0.2]))
+        mean_walker, mean_car = regions(0.0, 0.0, k)
+        contact.append(min(distance(ego, mean_walker) - 0.35, distance(ego, mean_car) - 0.2))
+
+    def first(margins: list[float]) -> int | None:
+        return next((k + 1 for k, m in enumerate(margins) if m < -1e-3), None)
+
+    fast = check.check(states, obstacles, long=True)
+    assert fast.ok == (first(risky) is None)
+    assert fast.first_violation == first(risky)
+    assert fast.first_hard_violation == first(hard)
+    worst = min(risky)
+    if worst <= 1.0:
+        assert fast.worst_margin == worst
+    else:
+        assert 1.0 < fast.worst_margin <= worst
+    assert check.first_contact(states, obstacles) == first(contact)
+    early = check.check(states, obstacles, long=True, stop_early=True)
+    assert early.first_violation == first(risky)
 
 
 def test_a_corner_a_millimetre_off_the_lane_fails_the_check() -> None:
