@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -76,7 +76,7 @@ class SafetyCheck:
         self._static_circles = [_circle(shape) for shape in self._static]
         # the risk regions of the last checked cycle's obstacles, by slot (SafetyCheck._regions)
         self._cycle: CycleObstacles | None = None
-        self._cache: dict[int, _Regions] = {}
+        self._cache: dict[tuple[int, bool], _Regions] = {}
         #: how far the footprint reaches from the reference point (m)
         self.reach = (
             float(footprint.radius)
@@ -141,9 +141,9 @@ class SafetyCheck:
                     margins.append(distance(ego, shape) - self.static_margin)
             if hard is None and min(margins) < -_TOL:
                 hard = k + 1
-            for region, rows, lower in regions:
-                far = float(lower[k])
-                margins.append(far if far > _FAR else region.margin(ego, int(rows[k])))
+            margins += [
+                region.margin(ego, int(rows[k]), lower[k]) for region, rows, lower in regions
+            ]
             m = min(margins)
             worst = min(worst, m)
             if m < -_TOL and first is None:
@@ -160,28 +160,32 @@ class SafetyCheck:
         if obstacles is None or not obstacles.long:
             return None
         states = np.asarray(states, dtype=float)
-        means = [_Regions(replace(slot, kappa=0.0)) for slot, _ in obstacles.long]
+        means = self._regions([slot for slot, _ in obstacles.long], obstacles, mean=True)
         regions = [(r, *r.lower(states, self.reach)) for r in means]
         for k, x in enumerate(states):
             ego, _, _ = self._body(x[:3])
             for region, rows, lower in regions:
-                far = float(lower[k])
-                if (far if far > _FAR else region.margin(ego, int(rows[k]))) < -_TOL:
+                if region.margin(ego, int(rows[k]), lower[k]) < -_TOL:
                     return k + 1
         return None
 
     def _regions(
-        self, slots: Sequence[EllipseSlot | PolygonSlot], obstacles: CycleObstacles | None
+        self,
+        slots: Sequence[EllipseSlot | PolygonSlot],
+        obstacles: CycleObstacles | None,
+        *,
+        mean: bool = False,
     ) -> list[_Regions]:
-        """The risk regions of ``slots``, kept for the cycle's other checks (they are built
-        anew when ``obstacles`` is not the previous check's)."""
+        """The risk regions of ``slots`` (``mean``: at κ = 0, the predicted means), kept for
+        the cycle's other checks; built anew when ``obstacles`` is not the previous check's
+        (the cache holds the slots, so their ids stay theirs)."""
         if obstacles is not self._cycle:
             self._cycle, self._cache = obstacles, {}
         out = []
         for slot in slots:
-            hit = self._cache.get(id(slot))
-            if hit is None or hit.slot is not slot:
-                hit = self._cache[id(slot)] = _Regions(slot)
+            hit = self._cache.get((id(slot), mean))
+            if hit is None:
+                hit = self._cache[id(slot), mean] = _Regions(slot, 0.0 if mean else slot.kappa)
             out.append(hit)
         return out
 
@@ -196,11 +200,11 @@ def _circle(shape: Shape) -> tuple[np.ndarray, float]:
     return c, float(shape.circumradius(c))
 
 
-def _car_radius(slot: PolygonSlot) -> float:
+def _car_radius(slot: PolygonSlot, kappa: float) -> float:
     """A bound (m) on how far a car's κ-σ-inflated rectangle reaches from its mean centre,
     over every prediction row."""
     body = Polygon.from_halfspaces(slot.A, slot.b)
-    grow = slot.kappa * np.sqrt(np.einsum("ij,kjl,il->ki", slot.A, slot.covs, slot.A))
+    grow = kappa * np.sqrt(np.einsum("ij,kjl,il->ki", slot.A, slot.covs, slot.A))
     return float(body.circumradius(np.zeros(2))) + float(np.max(grow, initial=0.0)) * math.sqrt(2)
 
 
@@ -210,18 +214,18 @@ class _Regions:
     regions serve every state sequence checked against the cycle's predictions, so each
     exact region is built once, on first use."""
 
-    def __init__(self, slot: EllipseSlot | PolygonSlot) -> None:
-        self.slot = slot
+    def __init__(self, slot: EllipseSlot | PolygonSlot, kappa: float) -> None:
+        self.slot, self.kappa = slot, kappa  # κ: the slot's, or 0 for its predicted means
         self.shapes: np.ndarray | None  #: a walker's κ-ellipse shape matrices; None for a car
         if isinstance(slot, EllipseSlot):
             self.centres = np.asarray(slot.means, dtype=float)
-            self.shapes = slot.kappa**2 * np.asarray(slot.covs, dtype=float) + 1e-9 * np.eye(2)
+            self.shapes = kappa**2 * np.asarray(slot.covs, dtype=float) + 1e-9 * np.eye(2)
             self.radius: np.ndarray | float = np.sqrt(
                 np.max(np.linalg.eigvalsh(self.shapes), axis=-1)
             )
         else:
             self.centres, self.shapes = np.asarray(slot.centers, dtype=float), None
-            self.radius = _car_radius(slot)
+            self.radius = _car_radius(slot, kappa)
         self._exact: list[Ellipse | Polygon | None] = [None] * len(self.centres)
 
     def lower(self, states: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
@@ -235,9 +239,12 @@ class _Regions:
         dist = np.hypot(states[:, 0] - c[:, 0], states[:, 1] - c[:, 1])
         return rows, dist - radius - reach - self.slot.d_min
 
-    def margin(self, ego: Polygon | Disk, row: int) -> float:
-        """The exact distance (m) from the ego to the region of prediction row ``row``,
-        minus d_min."""
+    def margin(self, ego: Polygon | Disk, row: int, lower: float) -> float:
+        """The distance (m) from the ego to the region of prediction row ``row``, minus
+        d_min: ``lower`` (its bound from :meth:`lower`) where that is more than _FAR, else the
+        exact distance."""
+        if lower > _FAR:
+            return float(lower)
         region = self._exact[row]
         if region is None:
             slot = self.slot
@@ -247,7 +254,7 @@ class _Regions:
                 assert isinstance(slot, PolygonSlot)
                 # the car at its mean, each face pushed out by its κ-σ risk margin
                 # (docs/math.md 3)
-                grow = slot.kappa * np.sqrt(
+                grow = self.kappa * np.sqrt(
                     np.einsum("ij,jk,ik->i", slot.A, slot.covs[row], slot.A)
                 )
                 region = Polygon.from_halfspaces(slot.A, slot.b + slot.A @ self.centres[row] + grow)
