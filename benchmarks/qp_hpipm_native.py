@@ -4,7 +4,7 @@
         [--modes balance speed_abs] [--replay-seeds 1] [--highway-steps 100]
 
 Is a Riccati-based interior point at native speed faster on sqp-rti's QPs than PIQP (the
-question README "Solver backends" answers)? The QPs are those of
+question docs/benchmarks.md, "Solver backends", answers)? The QPs are those of
 ``benchmarks/nmpc_backends.py``'s part 4 (one replay of sqp-rti gauss-newton + codegen over
 recorded IPOPT cycles: the lane, the paper open area, the highway with K = 5), each mapped
 stage by stage onto HPIPM's OCP QP and solved by HPIPM in each ``--modes`` and by a
@@ -15,7 +15,7 @@ slacks, the dynamics rows as ``x_{k+1} = A_k x_k + B_k u_k + b_k``, the path row
 solve is timed (one ctypes call); the mapping (dense, in Python) is not.
 
 HPIPM is not a dependency (neither it nor BLASFEO is on PyPI, and CasADi's bundled BLASFEO
-has the generic kernels). To build it (the README's numbers: BLASFEO 0ab5db32, HPIPM 87ef7a6;
+has the generic kernels). To build it (docs/benchmarks.md: BLASFEO 0ab5db32, HPIPM 87ef7a6;
 BLASFEO's shared Haswell build misses its single-precision ``kernel_sgemv_*_libc``, so the
 static library and that file are linked into one ``libhpipm.so``)::
 

@@ -71,8 +71,8 @@ class NMPCConfig(LayeredConfig):
     #: plan's slack is how deep its footprint is in a risk region or an obstacle and the
     #: penalty grows with the depth; with ``≤ 1`` (the paper's, the default) the bound is
     #: never below 0 and a slack never needs more than ``d_min``, however deep. Feasible
-    #: plans are the same (docs/math.md 7). Off by default: measured (README, "The stress
-    #: suite, measured"), fewer fallbacks in the open area with walkers but fewer episodes
+    #: plans are the same (docs/math.md 7). Off by default: measured (docs/benchmarks.md,
+    #: "The stress suite"), fewer fallbacks in the open area with walkers but fewer episodes
     #: reaching the goal, and the paper's open area stalls at the gap
     signed_distance: bool = False
     w_ref: float = 1.0  #: α₁, jump penalty to the reference P_k (per m² / rad²)
@@ -117,12 +117,12 @@ class NMPCConfig(LayeredConfig):
     codegen: bool = False
     #: folder of the codegen cache; None: ``$RALTPER_CACHE_DIR``, else ``~/.cache/raltper_gym``
     codegen_dir: str | None = None
-    qp_solver: QpSolver = "piqp"  #: *build* sqp-rti's QP solver (measured: README)
+    qp_solver: QpSolver = "piqp"  #: *build* sqp-rti's QP solver (measured: docs/benchmarks.md)
     #: *build* ``qp_solver="piqp"``: leave out of each QP the inequality rows whose bounds are
     #: farther than this (in the rows' own units: m for the distance and drivable-area rows)
     #: from the linearisation point, check the step against them and solve again with any it
     #: violates — the same step to PIQP's tolerance, a smaller QP (planners.nmpc.qp.PiqpQP;
-    #: measured: README "Solver backends"); None: every row
+    #: measured: docs/benchmarks.md); None: every row
     qp_screen: float | None = 0.3
     #: *build* with ``qp_screen``: also leave out of each QP the distance blocks far from
     #: their obstacles — their rows and their duals — and give those duals the least-norm
@@ -140,14 +140,14 @@ class NMPCConfig(LayeredConfig):
     #: duals of the new pose in (they meet the dual rows exactly) before the iterate is
     #: checked, so that a pose far enough from the obstacle needs no second QP. Off by
     #: default: fewer QPs and fallbacks, but the accepted iterates are less converged and the
-    #: closed loop slower to the goal (measured: README "Solver backends")
+    #: closed loop slower to the goal (measured: docs/benchmarks.md)
     rti_dual_repair: bool = False
     #: sqp-rti: where the real-time iterations end without an accepted iterate (a failed
     #: QP, or a constraint still violated after ``rti_max_iter``), solve the cycle's NLP with
     #: IPOPT warm-started from the same shifted guess and multipliers before giving
     #: ``success=False`` (the planner's fallback runs only if IPOPT fails too). Off: the
     #: planner's fallback at once, whose re-solve is IPOPT's cold start from the contingency
-    #: (measured: README "Solver backends")
+    #: (measured: docs/benchmarks.md)
     rti_rescue: bool = False
     fatrop_mu_init: float = 0.1  #: fatrop's initial barrier parameter (it has no dual warm start)
 

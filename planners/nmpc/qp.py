@@ -14,8 +14,8 @@ patterns (CasADi's), and returns the step with its multipliers in CasADi's conve
   set-up's scaling (:data:`PIQP_PACKAGE_SETTINGS`). The same algorithm and tolerances as
   CasADi's PIQP plugin, whose interface sets the solver up anew on every call; measured on
   the RTI's recorded QPs, the same steps to 3e-11 with the scaling computed anew on every
-  update, to PIQP's tolerance (within 3e-5) with it kept, and ≈ 30 % less time (README "Solver
-  backends"). With ``NMPCConfig.qp_screen`` (the default) it leaves the
+  update, to PIQP's tolerance (within 3e-5) with it kept, and ≈ 30 % less time
+  (docs/benchmarks.md). With ``NMPCConfig.qp_screen`` (the default) it leaves the
   inequality rows far from their bounds out of the QP and checks the step against them
   (re-solving with any it violates): the whole QP's step from a smaller QP, 28–40 % less
   time on the recorded QPs. With ``NMPCConfig.qp_far_blocks`` (the default) it also leaves
