@@ -43,14 +43,15 @@ COV_EIG_FLOOR = 1e-10
 _SYM_TOL = 1e-9
 
 
-def check_alpha(alpha: float) -> float:
-    """``alpha`` as a float; ``ValueError`` unless it lies in the open interval (0, 1)."""
+def check_alpha(alpha: float, name: str = "alpha") -> float:
+    """``alpha`` as a float; ``ValueError`` unless it lies in the open interval (0, 1).
+    ``name`` is the probability's name in the messages (e.g. ``"RaltperConfig.risk_budget"``)."""
     try:
         a = float(alpha)
     except (TypeError, ValueError) as err:
-        raise TypeError(f"alpha must be a number in (0, 1), got {alpha!r}") from err
+        raise TypeError(f"{name} must be a number in (0, 1), got {alpha!r}") from err
     if not 0.0 < a < 1.0 or math.isnan(a):
-        raise ValueError(f"alpha must lie in (0, 1), e.g. 0.05 for 5 %; got {alpha!r}")
+        raise ValueError(f"{name} must lie in (0, 1), e.g. 0.05 for 5 %; got {alpha!r}")
     return a
 
 
@@ -119,7 +120,7 @@ def split_budget(beta: float, pairs: int, reachable: int, far_share: float) -> t
     plan's probability of any collision by ``beta``); with every pair reachable (or none) it is
     the uniform split ``β / pairs``. ``far_share`` in (0, 1].
     """
-    b = check_alpha(beta)
+    b = check_alpha(beta, "beta")
     if pairs < 1 or not 0 <= reachable <= pairs:
         raise ValueError(f"need pairs >= 1 and 0 <= reachable <= pairs, got {pairs}, {reachable}")
     if not 0.0 < far_share <= 1.0:

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from raltper_eval.executors import BACKENDS, check_workers, run_tasks
+from raltper_eval.executors import BACKENDS, check_seed, check_workers, run_tasks
 from raltper_eval.records import jsonable, write_json
 from raltper_eval.rollout import build_policy, make_env, one_line
 from raltper_gym.geometry import Disk, Ellipse, Polygon, distance
@@ -285,6 +285,7 @@ def calibrate(
     if budget is None and policy_config is not None:
         budget = policy_config.get("risk_budget")
     _check(alphas, trackers, risk_bounds, episodes, budget)
+    seed = check_seed(seed)
     n_workers = check_workers(workers)
     backend = backend or ("process" if n_workers > 1 else "serial")
     if backend not in BACKENDS:

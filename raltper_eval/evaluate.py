@@ -28,7 +28,14 @@ import gymnasium as gym
 import numpy as np
 
 from raltper_eval import records
-from raltper_eval.executors import BACKENDS, check_workers, connect_ray, require_ray, run_tasks
+from raltper_eval.executors import (
+    BACKENDS,
+    check_seed,
+    check_workers,
+    connect_ray,
+    require_ray,
+    run_tasks,
+)
 from raltper_eval.realtime import ComputeModel
 from raltper_eval.rollout import (
     MPC_POLICIES,
@@ -333,6 +340,7 @@ def evaluate(
         raise ValueError(f"policy {dup[0]!r} is given twice; give each policy once")
     if int(episodes) < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    seed = check_seed(seed)
     if policy_kwargs is not None:
         policy_config = {**(policy_kwargs or {}), **(policy_config or {})}
     if policy_config is not None and not isinstance(policy_config, Mapping):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import operator
 import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -25,6 +26,7 @@ from raltper_eval.rollout import error_row, run_task
 
 __all__ = [
     "BACKENDS",
+    "check_seed",
     "check_workers",
     "connect_ray",
     "free_port",
@@ -47,6 +49,20 @@ def check_workers(workers: int | None) -> int:
     if int(workers) < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
     return int(workers)
+
+
+def check_seed(seed: int) -> int:
+    """The first seed of a run as an int; ``TypeError`` unless an integer, ``ValueError``
+    below 0 (Gymnasium seeds are non-negative)."""
+    try:
+        s = operator.index(seed)  # ints and numpy integers, not floats or strings
+    except TypeError:
+        s = None
+    if s is None or isinstance(seed, bool):
+        raise TypeError(f"--seed must be an integer, got {seed!r}")
+    if s < 0:
+        raise ValueError(f"--seed must be >= 0 (Gymnasium seeds are non-negative), got {s}")
+    return s
 
 
 def max_in_flight(cpus: float) -> int:

@@ -48,6 +48,9 @@ def no_episode(monkeypatch: pytest.MonkeyPatch) -> None:
         (["--env", LANE, "--policy", "raltper", "--alpha", "0.1,x"], ("--alpha takes",)),
         (["--env", LANE, "--policy", "raltper", "--alpha", "1.5"], ("(0, 1)",)),
         (["--env", LANE, "--policy", "astar", "--workers", "0"], ("--workers must be >= 1",)),
+        (["--env", LANE, "--policy", "astar", "--seed", "-1"], ("--seed must be >= 0",)),
+        (["--env", LANE, "--policy", "raltper", "--policy-config", '{"risk_budget": 2}'],
+         ("RaltperConfig.risk_budget must lie in (0, 1)",)),
         (["--env", LANE, "--policy", "astar", "--env-config", "{dt: 1"], ("not valid JSON",)),
         (["--env", LANE, "--policy", "astar", "--env-config", "@/nonexistent.json"],
          ("cannot read /nonexistent.json",)),
@@ -242,6 +245,8 @@ def test_train_checks_out_before_training(
     argv = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "10"]
     assert main([*argv, "--out", "/etc/hostname/model.zip"]) == 2
     _one_line_error(capsys, "--out /etc/hostname/model.zip", cmd="train")
+    assert main([*argv, "--seed", "-3", "--out", "model.zip"]) == 2
+    _one_line_error(capsys, "--seed must be >= 0", cmd="train")
 
 
 def test_bench_runs_the_benchmarks_it_finds(

@@ -125,9 +125,9 @@ class RaltperConfig(LayeredConfig):
                 f"{self.horizon}"
             )
         if self.alpha is not None:
-            check_alpha(self.alpha)
+            check_alpha(self.alpha, "RaltperConfig.alpha")
         if self.risk_budget is not None:
-            check_alpha(self.risk_budget)
+            check_alpha(self.risk_budget, "RaltperConfig.risk_budget")
         for name in (
             "margin",
             "nominal_margin",

@@ -122,5 +122,5 @@ def test_the_budget_split_refuses_bad_counts() -> None:
         split_budget(0.05, 10, 11, 1e-3)
     with pytest.raises(ValueError, match="far_share"):
         split_budget(0.05, 10, 5, 0.0)
-    with pytest.raises(ValueError, match="alpha must lie"):
+    with pytest.raises(ValueError, match="beta must lie"):
         split_budget(1.5, 10, 5, 1e-3)

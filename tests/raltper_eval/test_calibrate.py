@@ -75,6 +75,7 @@ def test_bad_input_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) ->
         # a risk budget replaces α: several α values would run identical cells
         ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.1,0.2", "--risk-budget", "0.05"],
         ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.1", "--risk-budget", "1.5"],
+        ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.1", "--seed", "-1"],
     ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()

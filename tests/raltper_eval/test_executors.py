@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 from raltper_eval import evaluate, executors
-from raltper_eval.executors import max_in_flight, ray_head, run_tasks
+from raltper_eval.executors import check_seed, max_in_flight, ray_head, run_tasks
 from raltper_eval.rollout import EpisodeTask, row_differences
 
 LANE, OPEN = "RaltperLane-v0", "RaltperOpenArea-v0"
@@ -154,3 +154,17 @@ def test_ray_attaches_to_ray_address_and_keeps_twice_the_cluster_cpus_in_flight(
     monkeypatch.setitem(sys.modules, "ray", fake3)
     list(run_tasks(tasks[:2], "ray", 2, fn=_seen))
     assert "address" not in fake3.init_kwargs and fake3.init_kwargs["num_cpus"] == 2  # local
+
+
+def test_check_seed_takes_non_negative_integers_only() -> None:
+    import numpy as np
+
+    assert check_seed(0) == 0 and check_seed(np.int64(7)) == 7
+    assert type(check_seed(np.int64(7))) is int
+    for bad in (1.5, "3", True, None):
+        with pytest.raises(TypeError, match="--seed must be an integer"):
+            check_seed(bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="--seed must be >= 0"):
+        check_seed(-1)
+    with pytest.raises(ValueError, match="--seed must be >= 0"):
+        evaluate("RaltperLane-v0", ["random"], episodes=1, seed=-2)
