@@ -595,6 +595,13 @@ class NMPCProblem:
             world = Polygon.from_halfspaces(poly.A, poly.b + poly.A @ poly.centers[row])
         return self._polygon_dual(np.asarray(poly.A, dtype=float), world, pose)
 
+    def _parked_polygon(self, p: np.ndarray, j: int) -> bool:
+        """Whether polygon slot ``j`` of parameters ``p`` is empty (:meth:`parameters`
+        parks it: every face ``x ≤ −1e3``, padded)."""
+        A = p[self._p_index[f"p{j}_A"]].reshape(self._mo, 2, order="F")
+        b = p[self._p_index[f"p{j}_b"]]
+        return bool(np.all(A == _PARKED_FACE) and b[0] == -_PARKED)
+
     def _parked_polygon_dual(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unit duals for an empty polygon slot: λ on its first (parked) face ``x ≤ −1e3``."""
         lam = np.zeros(self._mo)
@@ -634,11 +641,17 @@ class NMPCProblem:
         """``w`` with the duals ``(λ, μ)`` of distance block ``block`` (one of
         :meth:`distance_blocks`) replaced by the geometric ones at the pose ``x_k`` of ``w``
         and the obstacle of ``p`` (:meth:`initial_guess`'s; for an ellipse the optimal dual,
-        for a Gaussian-centre polygon the deterministic polygon's). Returns a copy."""
+        for a Gaussian-centre polygon the deterministic polygon's; for an empty polygon slot,
+        whose parked face bounds no polygon, :meth:`initial_guess`'s too). Returns a copy."""
         j, k = block.slot, block.stage
         ix, wi, N = self._p_index, self._w_index, self.N
         pose = w[wi[f"x{k}"]][:3]
-        if block.kind == "e":
+        if block.kind == "p" and self._parked_polygon(p, j):
+            if self.config.signed_distance:
+                lam, mu = self._parked_polygon_dual(pose)
+            else:  # zero duals, as initial_guess leaves them: every dual row holds exactly
+                lam, mu = np.zeros(self._mo), np.zeros(self._mg)
+        elif block.kind == "e":
             mean = p[ix[f"e{j}_mean"]].reshape(N, 2)[k - 1]
             c = p[ix[f"e{j}_cov"]].reshape(N, 3)[k - 1]
             cov = np.array([[c[0], c[1]], [c[1], c[2]]])

@@ -255,6 +255,34 @@ def test_geometric_duals_meet_the_dual_rows_and_give_the_distance(
         np.testing.assert_allclose(rows[2:], 0.0, atol=1e-9)
 
 
+@pytest.mark.parametrize("signed", [False, True])
+def test_geometric_duals_of_an_empty_polygon_slot(signed: bool) -> None:
+    """An empty polygon slot is parked on one face that bounds no polygon (a parking lot with
+    fewer parked cars than slots): its geometric duals are :meth:`initial_guess`'s — zero,
+    or with ``signed_distance`` unit duals on the parked face — and meet the block's dual
+    rows exactly, instead of failing to build a polygon (sqp-rti's dual repair asks for
+    them wherever a step leaves a block's rows off)."""
+    N, pose = 3, np.array([1.0, -0.5, 0.3])
+    cfg = NMPCConfig(horizon=N, n_polygon_slots=1, signed_distance=signed)
+    prob = NMPCProblem(DifferentialDrive(), Polygon.rectangle(3.0, 2.0), cfg)
+    gfun = ca.Function("g", [prob._nlp["x"], prob._nlp["p"]], [prob._nlp["g"]])
+    ref = np.tile(pose, (N + 1, 1))
+    area = Polygon.rectangle(40.0, 40.0)
+    p, lbg = prob.parameters(pose, np.zeros(2), ref, np.zeros(2), area, [], [])
+    w = prob.initial_guess(ref, np.zeros((N, 2)))
+    blocks = {b.name: b for b in prob.distance_blocks()}
+    for k in range(1, N + 1):
+        block = blocks[f"p0_{k}"]
+        assert np.all(np.isneginf(lbg[block.rows[:1]]))  # its distance row is off
+        out = prob.geometric_duals(w, p, block)
+        rows = np.asarray(gfun(out, p)).ravel()[block.rows]
+        assert rows[1] == pytest.approx(1.0 if signed else 0.0, abs=1e-9)  # ‖Aᵀλ‖²
+        np.testing.assert_allclose(rows[2:], 0.0, atol=1e-9)
+        np.testing.assert_array_equal(
+            np.delete(out, np.r_[block.lam, block.mu]), np.delete(w, np.r_[block.lam, block.mu])
+        )
+
+
 @pytest.mark.parametrize("signed", [True, False])
 def test_a_soft_plans_slack_is_its_depth_in_the_risk_region(signed: bool) -> None:
     """A walker's risk region over the ego's start: no plan meets the constraint at the
