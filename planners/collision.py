@@ -54,6 +54,7 @@ __all__ = [
     "dual_distance",
     "ellipse_block",
     "ellipse_dual_guess",
+    "ellipse_duals_function",
     "footprint_duals",
     "polygon_block",
     "polygon_dual_guess",
@@ -282,6 +283,67 @@ def footprint_duals(footprint: Polygon, pose: np.ndarray, direction: np.ndarray)
     direction ``direction`` (the obstacle's ``λ`` or ``Aᵀλ``)."""
     rot = rotation(float(np.asarray(pose, dtype=float)[2]))
     return _cone_solve(footprint.A, -rot.T @ np.asarray(direction, dtype=float))
+
+
+def ellipse_duals_function(footprint: Polygon, samples: int = 32, refine: int = 32) -> Any:
+    """``ca.Function("ellipse_duals", [pose, mean, S], [λ, μ_B])``: the geometric duals of
+    :func:`ellipse_dual_guess` for the footprint at ``pose`` (3) and the ellipse
+    ``{o : (o − mean)ᵀ S⁻¹ (o − mean) ≤ 1}`` (``S`` as its entries ``(S₁₁, S₁₂, S₂₂)``), as
+    one symbolic expression that can be compiled to C and evaluated for many blocks at once
+    (call it with ``n`` columns per argument).
+
+    λ is the unit direction ``n`` that maximises the dual objective
+    ``min_i n·v_i − n·mean − sqrt(nᵀ S n)`` over the footprint's world corners ``v_i``
+    (docs/math.md 2: for separated sets its maximum is their distance and the maximiser the
+    closest points' direction, as in :func:`ellipse_dual_guess`). Over the unit circle the
+    objective is unimodal wherever it is positive (its superlevel sets are arcs), so the best of
+    ``samples`` directions followed by ``refine`` golden-section steps on that sample's
+    neighbourhood finds it to ``(4π / samples) · 0.618^refine`` rad. μ_B is
+    :func:`footprint_duals`'s: ``Gᵀμ_B = −R(θ)ᵀλ`` on the first pair of adjacent face normals
+    whose cone holds it (μ_B ≥ 0)."""
+    pose, mean, s = ca.SX.sym("pose", 3), ca.SX.sym("mean", 2), ca.SX.sym("S", 3)
+    rot = rotation_casadi(pose[2])
+    corners = [pose[:2] + ca.mtimes(rot, ca.DM(v)) - mean for v in np.asarray(footprint.vertices)]
+
+    def objective(phi: Any) -> Any:
+        c, sn = ca.cos(phi), ca.sin(phi)
+        near = corners[0][0] * c + corners[0][1] * sn
+        for v in corners[1:]:
+            near = ca.fmin(near, v[0] * c + v[1] * sn)
+        return near - ca.sqrt(s[0] * c * c + 2.0 * s[1] * c * sn + s[2] * sn * sn + 1e-14)
+
+    step = 2.0 * math.pi / samples
+    best_phi, best = ca.SX(0.0), objective(ca.SX(0.0))
+    for i in range(1, samples):
+        f = objective(ca.SX(i * step))
+        best_phi, best = ca.if_else(f > best, i * step, best_phi), ca.fmax(f, best)
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    lo, hi = best_phi - step, best_phi + step
+    for _ in range(refine):
+        a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+        left = objective(a) > objective(b)
+        lo, hi = ca.if_else(left, lo, a), ca.if_else(left, b, hi)
+    phi = 0.5 * (lo + hi)
+    lam = ca.vertcat(ca.cos(phi), ca.sin(phi))
+    w = -ca.mtimes(rot.T, lam)
+    normals = np.asarray(footprint.A, dtype=float)
+    m = normals.shape[0]
+    mu: Any = ca.SX.zeros(m)
+    for i in reversed(range(m)):  # the first pair whose cone holds w wins, as in _cone_solve
+        j = (i + 1) % m
+        M = np.column_stack((normals[i], normals[j]))
+        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        if abs(det) < 1e-12:
+            continue
+        a = (M[1, 1] * w[0] - M[0, 1] * w[1]) / det
+        b = (-M[1, 0] * w[0] + M[0, 0] * w[1]) / det
+        pair = ca.SX.zeros(m)
+        pair[i] += ca.fmax(a, 0.0)
+        pair[j] += ca.fmax(b, 0.0)
+        mu = ca.if_else(ca.logic_and(a >= -1e-12, b >= -1e-12), pair, mu)
+    return ca.Function(
+        "ellipse_duals", [pose, mean, s], [lam, mu], ["pose", "mean", "S"], ["lam", "mu"]
+    )
 
 
 def polygon_dual_guess(

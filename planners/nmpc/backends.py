@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import time
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar, Protocol
 
@@ -101,6 +102,10 @@ class NMPCProblem(Protocol):
     def slack_of(self, w: np.ndarray) -> float: ...
     def distance_blocks(self) -> list[DistanceBlock]: ...
     def geometric_duals(self, w: np.ndarray, p: np.ndarray, block: DistanceBlock) -> np.ndarray: ...
+    def ellipse_duals_function(self) -> Any: ...
+    def ellipse_dual_inputs(
+        self, w: np.ndarray, p: np.ndarray, blocks: Sequence[DistanceBlock]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 #: the oracle functions an ``nlpsol`` loads from a compiled library
@@ -450,15 +455,21 @@ class SqpRtiBackend(SolverBackend):
         prep = ca.Function("rti_prep", [w, p, lam], [grad, g_dense, jac, hess])
         evaluate = ca.Function("rti_eval", [w, p], [f_dense, g_dense])
         self._h_sp, self._a_sp = hess.sparsity(), jac.sparsity()
+        # the dual repair's geometric ellipse duals, one expression for any number of blocks
+        duals = problem.ellipse_duals_function() if cfg.rti_dual_repair else None
         if cfg.codegen:
             key = self._key(cfg.rti_hessian)
-            lib = codegen.compiled_library("raltper_rti", [prep, evaluate], key, cfg.codegen_dir)
+            functions = [prep, evaluate] if duals is None else [prep, evaluate, duals]
+            lib = codegen.compiled_library("raltper_rti", functions, key, cfg.codegen_dir)
             if lib is None:
                 self.codegen_status = "fallback"
             else:
                 prep = ca.external("rti_prep", str(lib.path))
                 evaluate = ca.external("rti_eval", str(lib.path))
+                if duals is not None:
+                    duals = ca.external("ellipse_duals", str(lib.path))
                 self.codegen_status = lib.how
+        self._ellipse_duals = duals
         self._prep, self._eval = _Buffered(prep), _Buffered(evaluate)
         self._convexify = (
             _BlockConvexifier(self._h_sp, 1e-6) if cfg.rti_hessian == "exact" else None
@@ -621,9 +632,16 @@ class SqpRtiBackend(SolverBackend):
         bad = [self._blocks[i] for i in np.flatnonzero(worst > tol)]
         if not bad:
             return w, g
-        new = w
+        ellipses = [b for b in bad if b.kind == "e"]
+        new = w.copy()
+        if ellipses and self._ellipse_duals is not None:
+            lam, mu = self._ellipse_duals(*prob.ellipse_dual_inputs(w, p, ellipses))
+            lam, mu = np.asarray(lam), np.asarray(mu)
+            for i, block in enumerate(ellipses):
+                new[block.lam], new[block.mu] = lam[:, i], mu[:, i]
         for block in bad:
-            new = prob.geometric_duals(new, p, block)
+            if block.kind != "e" or self._ellipse_duals is None:
+                new = prob.geometric_duals(new, p, block)
         g_new = self._eval(new, p)[1]
         viol_new = self._row_violation(g_new, lbg)
         for block in bad:

@@ -37,6 +37,7 @@ from planners.collision import (
     ConstraintBlock,
     ellipse_block,
     ellipse_dual_guess,
+    ellipse_duals_function,
     footprint_duals,
     polygon_block,
     polygon_dual_guess,
@@ -665,6 +666,33 @@ class NMPCProblem:
         out[block.lam] = lam
         out[block.mu] = mu
         return out
+
+    def ellipse_duals_function(self) -> Any:
+        """The compiled-able form of :meth:`geometric_duals` for ellipse blocks
+        (:func:`planners.collision.ellipse_duals_function` of this problem's footprint): called
+        with :meth:`ellipse_dual_inputs`, it returns every block's ``(λ, μ)`` as columns."""
+        return ellipse_duals_function(self._guess_body)
+
+    def ellipse_dual_inputs(
+        self, w: np.ndarray, p: np.ndarray, blocks: Sequence[DistanceBlock]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(poses, means, S)`` of ellipse blocks ``blocks``, one column each: the pose
+        ``x_k`` of ``w``, the predicted mean and ``κ² Σ + 10⁻¹² I`` (as ``S₁₁, S₁₂, S₂₂``) of
+        ``p`` — the inputs of :meth:`ellipse_duals_function`, as :meth:`geometric_duals`
+        builds them."""
+        ix, wi, N = self._p_index, self._w_index, self.N
+        poses = np.empty((3, len(blocks)))
+        means = np.empty((2, len(blocks)))
+        S = np.empty((3, len(blocks)))
+        for i, block in enumerate(blocks):
+            if block.kind != "e":
+                raise ValueError(f"block {block.name} is not an ellipse block")
+            j, k = block.slot, block.stage
+            poses[:, i] = w[wi[f"x{k}"]][:3]
+            means[:, i] = p[ix[f"e{j}_mean"]].reshape(N, 2)[k - 1]
+            kap2 = float(p[ix[f"e{j}_kappa"]][0]) ** 2
+            S[:, i] = kap2 * p[ix[f"e{j}_cov"]].reshape(N, 3)[k - 1] + np.array([1e-12, 0, 1e-12])
+        return poses, means, S
 
     def shift(self, vec: np.ndarray, kind: str) -> np.ndarray:
         """Shift a primal (``kind="w"``) or constraint-multiplier (``"g"``) vector one step.

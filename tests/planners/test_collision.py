@@ -17,6 +17,7 @@ from planners.collision import (
     dual_distance,
     ellipse_block,
     ellipse_dual_guess,
+    ellipse_duals_function,
     polygon_block,
     polygon_dual_guess,
 )
@@ -56,6 +57,40 @@ def test_strong_duality_ellipse(pose: np.ndarray, cov: np.ndarray, mean: tuple) 
         assert dual == pytest.approx(exact, abs=1e-5)
     else:
         assert dual <= 1e-6
+
+
+_ELLIPSE_DUALS = ellipse_duals_function(EGO)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    pose=poses,
+    cov=covariances(),
+    mean=st.tuples(st.floats(-5, 5), st.floats(-5, 5)),
+    body=st.sampled_from([EGO, Polygon.regular(5, 1.2, heading=0.3)]),
+)
+def test_the_symbolic_ellipse_duals_are_the_closest_points(
+    pose: np.ndarray, cov: np.ndarray, mean: tuple, body: Polygon
+) -> None:
+    """:func:`ellipse_duals_function` (sampled directions refined by golden section, one
+    CasADi expression) gives :func:`ellipse_dual_guess`'s duals (the closest points') to
+    1e-5 for separated footprints and ellipses, and its λ and μ meet the dual rows exactly:
+    ``‖λ‖ = 1``, ``μ ≥ 0``, ``Gᵀμ + R(θ)ᵀλ = 0``; its dual objective is then the distance."""
+    ell = Ellipse(np.array(mean), kappa(0.1) ** 2 * cov)
+    gap = distance(body.transformed(pose), ell)
+    fn = _ELLIPSE_DUALS if body is EGO else ellipse_duals_function(body)
+    S = ell.shape
+    lam, mu = (np.asarray(v).ravel() for v in fn(pose, np.array(mean), [S[0, 0], S[0, 1], S[1, 1]]))
+    assert np.linalg.norm(lam) == pytest.approx(1.0, abs=1e-12)
+    assert np.all(mu >= 0.0)
+    np.testing.assert_allclose(body.A.T @ mu + rotation(pose[2]).T @ lam, 0.0, atol=1e-9)
+    if gap > 0.05:  # the closest points' direction is unique and well conditioned
+        ref_lam, ref_mu = ellipse_dual_guess(body, pose, ell)
+        np.testing.assert_allclose(lam, ref_lam, atol=1e-5)
+        np.testing.assert_allclose(mu, ref_mu, atol=1e-5)
+        corners = body.transformed(pose).vertices
+        bound = np.min(corners @ lam) - lam @ np.array(mean) - math.sqrt(lam @ S @ lam)
+        assert bound == pytest.approx(gap, abs=1e-6)
 
 
 @settings(max_examples=200, deadline=None)

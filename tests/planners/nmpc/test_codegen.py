@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from planners.nmpc import EllipseSlot, NMPCConfig, NMPCProblem, codegen
+from planners.nmpc.backends import SqpRtiBackend
 from raltper_gym.dynamics import DifferentialDrive
 from raltper_gym.geometry import Polygon
 
@@ -75,6 +76,26 @@ def test_codegen_compiles_once_then_loads_from_the_cache(
     a, b = _solve(second), _solve(plain)
     assert a.success and b.success
     np.testing.assert_allclose(a.w, b.w, atol=1e-8)
+
+
+@pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler on this machine")
+def test_the_dual_repair_compiles_its_ellipse_duals(tmp_path: Path) -> None:
+    """With ``rti_dual_repair`` the geometric ellipse duals are compiled into the same
+    library (another hash than without the repair) and give the uncompiled expression's
+    values for many blocks at once."""
+    prob = _problem(tmp_path, rti_dual_repair=True, rti_hessian="gauss-newton")
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend) and backend.codegen_status == "compiled"
+    assert backend._ellipse_duals.name() == "ellipse_duals"
+    assert backend._ellipse_duals.class_name() == "External"
+    plain = prob.ellipse_duals_function()
+    rng = np.random.default_rng(0)
+    poses = rng.uniform([-5, -5, -3], [5, 5, 3], (40, 3)).T
+    means = rng.uniform(-5, 5, (2, 40))
+    S = np.vstack([rng.uniform(0.1, 2, 40), rng.uniform(-0.05, 0.05, 40), rng.uniform(0.1, 2, 40)])
+    for a, b in zip(backend._ellipse_duals(poses, means, S), plain(poses, means, S), strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-12)
+    assert _problem(tmp_path, rti_hessian="gauss-newton").backend.codegen_status == "compiled"
 
 
 @pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler on this machine")
