@@ -24,8 +24,11 @@ empty slot is switched off through the bounds of its distance rows.
 
 from __future__ import annotations
 
+import copy
+import io
 import itertools
 import math
+import pickle
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -137,6 +140,30 @@ class NMPCProblem:
         cost = self._build_cost()
         self._build_constraints()
         self._create_solvers(cost)
+
+    # CasADi pickles SX expressions only inside its pickle context (they share one
+    # serialisation): a pickled problem — and so a policy that has planned — carries its
+    # state as one blob, pickled and unpickled inside the context, with the references back
+    # to the problem (its backend's) kept as references; a deep copy copies as before
+    def __getstate__(self) -> dict[str, Any]:
+        buf = io.BytesIO()
+        pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+        pickler.persistent_id = lambda obj: "problem" if obj is self else None  # type: ignore[method-assign]
+        with ca.global_pickle_context():
+            pickler.dump(self.__dict__)
+        return {"blob": buf.getvalue()}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        unpickler = pickle.Unpickler(io.BytesIO(state["blob"]))
+        unpickler.persistent_load = lambda pid: self  # type: ignore[method-assign]
+        with ca.global_unpickle_context():
+            self.__dict__.update(unpickler.load())
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> NMPCProblem:
+        twin = type(self).__new__(type(self))
+        memo[id(self)] = twin
+        twin.__dict__.update(copy.deepcopy(self.__dict__, memo))
+        return twin
 
     # ------------------------------------------------------------------------ 1. parameters
     def _declare_parameters(self) -> None:

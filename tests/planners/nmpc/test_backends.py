@@ -315,6 +315,30 @@ def test_sqp_rti_evaluates_its_functions_in_place() -> None:
         backend._eval(w[:-1], p)
 
 
+@pytest.mark.parametrize("backend", ["ipopt", "sqp-rti"])
+def test_a_policy_that_has_planned_survives_pickle(backend: str) -> None:
+    """CasADi pickles SX expressions only inside its pickle context: the NMPC problem pickles
+    its state inside it (its backend's references back to it kept), so a policy that has
+    planned can be pickled (multiprocessing, joblib) and the copy acts as the original."""
+    import pickle
+
+    env = gym.make("RaltperLane-v0")
+    cfg = RaltperConfig(nmpc=NMPCConfig(backend=backend, rti_hessian="gauss-newton"))  # type: ignore[arg-type]
+    policy = RaltperPolicy.from_env(env, cfg)
+    obs, _ = env.reset(seed=0)
+    for _ in range(8):
+        action, _ = policy.predict(obs)
+        obs, *_ = env.step(action)
+    twin = pickle.loads(pickle.dumps(policy))
+    problem = twin._planners[0].problem
+    assert problem is not policy._planners[0].problem and problem.backend.problem is problem
+    for _ in range(3):
+        a, _ = policy.predict(obs)
+        b, _ = twin.predict(obs)
+        np.testing.assert_allclose(a, b, atol=1e-9)
+        obs, *_ = env.step(a)
+
+
 def test_an_sqp_rti_policy_survives_deepcopy() -> None:
     """The in-place buffers and PIQP's solver are rebuilt in the copy (PIQP's from the QP the
     original's was set up with, so with its scaling), which then acts as the original does
