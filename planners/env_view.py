@@ -15,6 +15,7 @@ attribute would kill a ``SubprocVecEnv`` worker, so every attribute is asked wit
 
 from __future__ import annotations
 
+import pickle
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -48,6 +49,26 @@ class EnvView(ABC):
         self.env = env
         self._model: VehicleModel | None = None
         self._config: dict[str, Any] | None = None
+
+    # a copy of a policy acts in the same env(s): the view is shared, not copied (a copied env
+    # would keep the scenario of the episode it was copied in, and SB3's VecEnvs and highway-env
+    # envs do not copy at all)
+    def __deepcopy__(self, memo: dict[int, Any]) -> EnvView:
+        memo[id(self)] = self
+        return self
+
+    # a pickled policy carries its env (pickle the two together, e.g. ``(env, policy)``, to
+    # keep them bound); an env that does not pickle is named, with the ways out
+    def __getstate__(self) -> dict[str, Any]:
+        try:
+            pickle.dumps(self.env)
+        except Exception as err:
+            raise TypeError(
+                f"this policy's env ({type(self.env).__name__}) cannot be pickled ({err}), so "
+                "neither can the policy: deep-copy it (the copy shares the env), or build one "
+                "in the other process with from_env(env, policy.config)"
+            ) from err
+        return self.__dict__
 
     # ---------------------------------------------------------------- per kind
     @property

@@ -92,3 +92,40 @@ def test_gymnasium_async_vector_env_runs_episodes() -> None:
             assert np.all(finished >= 2), (cls.__name__, finished)
     finally:
         venv.close()
+
+
+def test_a_deep_copied_policy_acts_in_the_same_env() -> None:
+    """The view is shared by a copy of a policy, not copied with it: after the env's next
+    reset (a new random layout) the copy plans on the env's scenario as the original does,
+    not on the one of the episode it was copied in."""
+    import copy
+
+    env = gym.make("RaltperOpenArea-v0", config={"layout": "random"})
+    policy = RaltperPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
+    policy.predict(obs, episode_start=np.array([True]))
+    twin = copy.deepcopy(policy)
+    assert twin._view is policy._view and twin._planners[0] is not policy._planners[0]
+    obs, _ = env.reset(seed=1)
+    a, _ = policy.predict(obs, episode_start=np.array([True]))
+    b, _ = twin.predict(obs, episode_start=np.array([True]))
+    assert twin.planners[0].scenario is env.unwrapped.scenario  # type: ignore[union-attr]
+    np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+def test_a_policy_of_an_env_that_does_not_pickle_says_so() -> None:
+    """A pickled policy carries its env; where the env cannot be pickled (an env holding a
+    module, as highway-env's do) the error names the ways out, and a deep copy works."""
+    import copy
+    import pickle
+    import types
+
+    env = _make()
+    env.unwrapped.not_picklable = types  # type: ignore[attr-defined]
+    policy = RaltperPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
+    policy.predict(obs)
+    with pytest.raises(TypeError, match=r"cannot be pickled .*deep-copy it.*from_env"):
+        pickle.dumps(policy)
+    twin = copy.deepcopy(policy)
+    np.testing.assert_allclose(twin.predict(obs)[0], policy.predict(obs)[0], atol=1e-9)
