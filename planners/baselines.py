@@ -116,7 +116,7 @@ class PathFollowerPolicy(PerEnvPolicy):
     @classmethod
     def from_env(cls, env: Any, config: PathFollowerConfig | None = None) -> PathFollowerPolicy:
         """A path follower for ``env`` (Gymnasium env or VecEnv)."""
-        view = env_view(env)
+        view = env_view(env).check_native_actions()
         return cls(view.scenario, view.model, view.num_envs, config)
 
     def reset(self) -> None:

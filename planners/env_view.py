@@ -122,6 +122,32 @@ class EnvView(ABC):
             )
         return self
 
+    def check_native_actions(self) -> EnvView:
+        """Raise ``TypeError`` unless the env(s) take the vehicle model's own controls (the
+        action space of every raltper_gym env, or an unbounded one: ``ClipAction``'s): the
+        planners output those, so an action wrapper that changes them (``RescaleAction``, …)
+        would scale every command. Returns ``self``."""
+        space, model = self.single_action_space, self.model
+        lo = np.asarray(model.control_lower, dtype=float)
+        hi = np.asarray(model.control_upper, dtype=float)
+
+        def same(bound: np.ndarray, native: np.ndarray, unbounded: float) -> bool:
+            close = np.isclose(bound, native, rtol=1e-6, atol=1e-6)
+            return bool(np.all(close | (bound == unbounded)))
+
+        if not (
+            isinstance(space, gym.spaces.Box)
+            and space.shape == lo.shape
+            and same(np.asarray(space.low, dtype=float), lo, -np.inf)
+            and same(np.asarray(space.high, dtype=float), hi, np.inf)
+        ):
+            raise TypeError(
+                f"the planners act with the vehicle's own controls, in [{np.round(lo, 4)}, "
+                f"{np.round(hi, 4)}], but this env takes {space}: an action wrapper (e.g. "
+                "RescaleAction) changes them; build the policy on the env without it"
+            )
+        return self
+
     @property
     def model(self) -> VehicleModel:
         """The vehicle model of the envs (asked once)."""

@@ -38,6 +38,7 @@ class EnvFacts:
 
     @classmethod
     def of(cls, view: EnvView) -> EnvFacts:
+        view.check_native_actions()
         space = view.single_observation_space
         if not isinstance(space, gym.spaces.Dict):
             raise TypeError(

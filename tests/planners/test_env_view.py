@@ -129,3 +129,26 @@ def test_a_policy_of_an_env_that_does_not_pickle_says_so() -> None:
         pickle.dumps(policy)
     twin = copy.deepcopy(policy)
     np.testing.assert_allclose(twin.predict(obs)[0], policy.predict(obs)[0], atol=1e-9)
+
+
+@pytest.mark.parametrize("policy", ["raltper", "nominal-margin", "astar"])
+def test_an_action_wrapper_that_changes_the_controls_is_refused(policy: str) -> None:
+    """The planners output the vehicle's own controls: on an env whose actions a wrapper
+    rescales they would be scaled wrongly, so building the policy says so; wrappers that
+    keep the action space (ClipAction, RecordEpisodeStatistics, TimeLimit) are fine."""
+    from planners import make_policy
+
+    rescaled = gym.wrappers.RescaleAction(_make(), -1.0, 1.0)
+    with pytest.raises(TypeError, match=r"RescaleAction\) changes them"):
+        make_policy(policy, rescaled)
+    for env in (
+        gym.wrappers.ClipAction(_make()),
+        gym.wrappers.RecordEpisodeStatistics(_make()),
+        gym.make("RaltperLane-v0", max_episode_steps=20),
+    ):
+        make_policy(policy, env)
+    with pytest.raises(TypeError, match="changes them"):
+        make_policy(
+            policy,
+            gym.vector.SyncVectorEnv([lambda: gym.wrappers.RescaleAction(_make(), -1.0, 1.0)]),
+        )
