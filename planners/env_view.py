@@ -250,6 +250,22 @@ class _GymVector(EnvView):
 class _SB3Vec(EnvView):
     """An SB3 ``VecEnv`` (Dummy or Subproc, possibly wrapped by ``VecNormalize`` & co.)."""
 
+    def check(self) -> EnvView:
+        """:meth:`EnvView.check`, and ``TypeError`` when a wrapper normalises the
+        observations (``VecNormalize(norm_obs=True)``): the planners need the measured
+        positions themselves."""
+        venv = self.env
+        while venv is not None:
+            if type(venv).__name__ == "VecNormalize" and getattr(venv, "norm_obs", False):
+                raise TypeError(
+                    "the planners need the env's own observations (positions in m), but "
+                    "VecNormalize(norm_obs=True) normalises them: build the policy on the "
+                    "VecEnv inside it (vec_normalize.venv) and step that one, or pass "
+                    "norm_obs=False"
+                )
+            venv = getattr(venv, "venv", None)
+        return super().check()
+
     num_envs = property(lambda self: int(self.env.num_envs))  # type: ignore[assignment]
     is_vector = property(lambda self: True)  # type: ignore[assignment]
 

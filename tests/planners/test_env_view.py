@@ -152,3 +152,19 @@ def test_an_action_wrapper_that_changes_the_controls_is_refused(policy: str) -> 
             policy,
             gym.vector.SyncVectorEnv([lambda: gym.wrappers.RescaleAction(_make(), -1.0, 1.0)]),
         )
+
+
+def test_a_vec_env_that_normalises_observations_is_refused() -> None:
+    """``VecNormalize(norm_obs=True)`` would hand the planners normalised positions: building
+    the policy says so and names the fix; normalising rewards only is fine."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    keys = ["ego", "goal", "obstacles"]
+    normalised = VecNormalize(DummyVecEnv([_make]), norm_obs=True, norm_obs_keys=keys)
+    with pytest.raises(TypeError, match=r"VecNormalize\(norm_obs=True\).*vec_normalize.venv"):
+        RaltperPolicy.from_env(normalised)
+    rewards_only = VecNormalize(DummyVecEnv([_make]), norm_obs=False, norm_reward=True)
+    policy = RaltperPolicy.from_env(rewards_only)
+    action, _ = policy.predict(rewards_only.reset())
+    assert action.shape == (1, 2)
