@@ -39,6 +39,7 @@ diagnostics.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -212,6 +213,23 @@ def polygon_block(
 
 
 # ---------------------------------------------------------------------------- warm starts
+def _adjacent_pairs(normals: np.ndarray) -> Iterator[tuple[int, int, np.ndarray, float]]:
+    """``(i, j, M, det M)`` for each pair of adjacent normals ``i``, ``j = i + 1`` (cyclic)
+    whose matrix ``M = [nᵢ nⱼ]`` is invertible."""
+    m = normals.shape[0]
+    for i in range(m):
+        j = (i + 1) % m
+        M = np.column_stack((normals[i], normals[j]))
+        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        if abs(det) >= 1e-12:
+            yield i, j, M, float(det)
+
+
+def _pair_coefficients(M: np.ndarray, det: float, w: Any) -> tuple[Any, Any]:
+    """``(a, b)`` with ``a nᵢ + b nⱼ = w`` (numbers or CasADi expressions alike)."""
+    return (M[1, 1] * w[0] - M[0, 1] * w[1]) / det, (-M[1, 0] * w[0] + M[0, 0] * w[1]) / det
+
+
 def _cone_solve(normals: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Non-negative ``μ`` with ``normalsᵀ μ = w`` using one pair of adjacent normals.
 
@@ -222,14 +240,8 @@ def _cone_solve(normals: np.ndarray, w: np.ndarray) -> np.ndarray:
     out = np.zeros(m)
     if not np.any(w):
         return out
-    for i in range(m):
-        j = (i + 1) % m
-        M = np.column_stack((normals[i], normals[j]))
-        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-        if abs(det) < 1e-12:
-            continue
-        a = (M[1, 1] * w[0] - M[0, 1] * w[1]) / det
-        bcoef = (-M[1, 0] * w[0] + M[0, 0] * w[1]) / det
+    for i, j, M, det in _adjacent_pairs(normals):
+        a, bcoef = _pair_coefficients(M, det, w)
         if a >= -1e-12 and bcoef >= -1e-12:
             out[i] += max(a, 0.0)
             out[j] += max(bcoef, 0.0)
@@ -329,14 +341,9 @@ def ellipse_duals_function(footprint: Polygon, samples: int = 32, refine: int = 
     normals = np.asarray(footprint.A, dtype=float)
     m = normals.shape[0]
     mu: Any = ca.SX.zeros(m)
-    for i in reversed(range(m)):  # the first pair whose cone holds w wins, as in _cone_solve
-        j = (i + 1) % m
-        M = np.column_stack((normals[i], normals[j]))
-        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-        if abs(det) < 1e-12:
-            continue
-        a = (M[1, 1] * w[0] - M[0, 1] * w[1]) / det
-        b = (-M[1, 0] * w[0] + M[0, 0] * w[1]) / det
+    # the first pair whose cone holds w wins, as in _cone_solve
+    for i, j, M, det in reversed(list(_adjacent_pairs(normals))):
+        a, b = _pair_coefficients(M, det, w)
         pair = ca.SX.zeros(m)
         pair[i] += ca.fmax(a, 0.0)
         pair[j] += ca.fmax(b, 0.0)
