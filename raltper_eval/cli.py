@@ -387,8 +387,9 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise UsageError("--n-envs must be >= 1")
     if args.eval_episodes < 1:
         raise UsageError("--eval-episodes must be >= 1")
-    if args.seed < 0:
-        raise UsageError(f"--seed must be >= 0 (Gymnasium seeds are non-negative), got {args.seed}")
+    from raltper_eval.executors import check_seed
+
+    check_seed(args.seed)
     env_config = _json_config(args.env_config, "--env-config")
     hyperparams = _json_arg(args.hyperparams, "--hyperparams")
     eval_configs = [_json_arg(c, "--eval-env-config") or {} for c in args.eval_env_config or ()]

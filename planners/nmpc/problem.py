@@ -606,9 +606,8 @@ class NMPCProblem:
     def _ellipse_dual(
         self, mean: np.ndarray, cov: np.ndarray, kappa: float, pose: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        S = kappa**2 * np.asarray(cov, dtype=float)
         try:
-            obst = Ellipse(mean, S + 1e-12 * np.eye(2))
+            obst = Ellipse(mean, _risk_shape(cov, kappa))
             return ellipse_dual_guess(self._guess_body, pose, obst)
         except ValueError:
             return ellipse_dual_guess(self._guess_body, pose, mean=mean)
@@ -680,10 +679,7 @@ class NMPCProblem:
             else:  # zero duals, as initial_guess leaves them: every dual row holds exactly
                 lam, mu = np.zeros(self._mo), np.zeros(self._mg)
         elif block.kind == "e":
-            mean = p[ix[f"e{j}_mean"]].reshape(N, 2)[k - 1]
-            c = p[ix[f"e{j}_cov"]].reshape(N, 3)[k - 1]
-            cov = np.array([[c[0], c[1]], [c[1], c[2]]])
-            lam, mu = self._ellipse_dual(mean, cov, float(p[ix[f"e{j}_kappa"]][0]), pose)
+            lam, mu = self._ellipse_dual(*self._ellipse_row(p, j, k), pose)
         else:
             A = p[ix[f"p{j}_A"]].reshape(self._mo, 2, order="F")
             center = p[ix[f"p{j}_center"]].reshape(N, 2)[k - 1]
@@ -707,19 +703,24 @@ class NMPCProblem:
         ``x_k`` of ``w``, the predicted mean and ``κ² Σ + 10⁻¹² I`` (as ``S₁₁, S₁₂, S₂₂``) of
         ``p`` — the inputs of :meth:`ellipse_duals_function`, as :meth:`geometric_duals`
         builds them."""
-        ix, wi, N = self._p_index, self._w_index, self.N
         poses = np.empty((3, len(blocks)))
         means = np.empty((2, len(blocks)))
         S = np.empty((3, len(blocks)))
         for i, block in enumerate(blocks):
             if block.kind != "e":
                 raise ValueError(f"block {block.name} is not an ellipse block")
-            j, k = block.slot, block.stage
-            poses[:, i] = w[wi[f"x{k}"]][:3]
-            means[:, i] = p[ix[f"e{j}_mean"]].reshape(N, 2)[k - 1]
-            kap2 = float(p[ix[f"e{j}_kappa"]][0]) ** 2
-            S[:, i] = kap2 * p[ix[f"e{j}_cov"]].reshape(N, 3)[k - 1] + np.array([1e-12, 0, 1e-12])
+            poses[:, i] = w[self._w_index[f"x{block.stage}"]][:3]
+            mean, cov, kappa = self._ellipse_row(p, block.slot, block.stage)
+            shape = _risk_shape(cov, kappa)
+            means[:, i], S[:, i] = mean, (shape[0, 0], shape[0, 1], shape[1, 1])
         return poses, means, S
+
+    def _ellipse_row(self, p: np.ndarray, j: int, k: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """Ellipse slot ``j``'s predicted mean, covariance and κ at stage ``k`` of ``p``."""
+        ix, N = self._p_index, self.N
+        c = p[ix[f"e{j}_cov"]].reshape(N, 3)[k - 1]
+        mean = p[ix[f"e{j}_mean"]].reshape(N, 2)[k - 1]
+        return mean, np.array([[c[0], c[1]], [c[1], c[2]]]), float(p[ix[f"e{j}_kappa"]][0])
 
     def shift(self, vec: np.ndarray, kind: str) -> np.ndarray:
         """Shift a primal (``kind="w"``) or constraint-multiplier (``"g"``) vector one step.
@@ -800,6 +801,11 @@ class NMPCProblem:
                 f"{self.config.backend!r} (NMPCConfig(backend='sqp-rti'))"
             )
         return backend.feedback(x0)
+
+
+def _risk_shape(cov: np.ndarray, kappa: float) -> np.ndarray:
+    """The shape matrix ``κ² Σ + 10⁻¹² I`` of a κ-risk ellipse (kept positive definite)."""
+    return kappa**2 * np.asarray(cov, dtype=float) + 1e-12 * np.eye(2)
 
 
 def _pad_halfspaces(A: np.ndarray, b: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
