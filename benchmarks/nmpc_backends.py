@@ -9,15 +9,19 @@
    cycle is then solved by every backend (the warm starts translated by block name,
    :meth:`NMPCProblem.translate`), the backends interleaved cycle by cycle in a rotating
    order, so that all see the same machine load. Per backend: wall ms median / p95 / p99,
-   thread CPU ms median, the solver's success rate, the IPOPT / backend ratio of medians,
-   and max |Δu₀| against IPOPT's plan of the same cycle; "p99 warm" leaves out each
+   thread CPU ms median, the solver's success rate and (in brackets) the rate of plans that
+   are also slack-free (:attr:`PlanResult.feasible`, the plans the planner may execute), the
+   IPOPT / backend ratio of medians, and max |Δu₀| against IPOPT's plan of the same cycle,
+   over the cycles where both plans are slack-free (a soft plan is never executed, and its
+   u₀ can differ by the whole control range from a feasible one); "p99 warm" leaves out each
    episode's first, cold cycle (no multipliers: sqp-rti solves it with IPOPT). sqp-rti also
    reports its preparation and feedback medians; "dual repair" is gauss-newton with
    ``rti_dual_repair=True``; "rescue" is gauss-newton with ``rti_rescue=True`` (IPOPT,
    warm-started, where the iterations fail); "qp_far_blocks False" is the fastest setting
    with the far distance blocks kept in its QPs (only the rows screened), "qp_screen None"
    with every inequality row in its QPs, "piqp-casadi" with CasADi's PIQP plugin instead of
-   PIQP's own package (every row too), for the comparisons in the same run.
+   PIQP's own package (every row too), "dual repair, rti_max_iter 2" the fastest setting with
+   the (compiled) dual repair and at most two QPs a cycle, for the comparisons in the same run.
 2. **Closed loop.** Every backend drives lane seeds 0 … ``--lane-seeds``−1 and the paper open
    area through the unchanged planner: success, collisions, fallbacks, and an exact-geometry
    check of every executed plan (the footprint at each planned pose against each risk
@@ -80,9 +84,9 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     ),
 )
 #: replayed only, for the comparisons in the same run: the fastest setting with the far
-#: distance blocks kept in its QPs, with every row in its QPs (no screening), and with CasADi's
+#: distance blocks kept in its QPs, with every row in its QPs (no screening), with CasADi's
 #: PIQP plugin (the same QP steps, every row, set up on every call) instead of PIQP's own
-#: package
+#: package, and with the dual repair and at most two QPs a cycle
 REPLAY_ONLY: tuple[tuple[str, dict[str, Any]], ...] = (
     (
         "sqp-rti gauss-newton+codegen, qp_far_blocks False",
@@ -109,6 +113,16 @@ REPLAY_ONLY: tuple[tuple[str, dict[str, Any]], ...] = (
             "rti_hessian": "gauss-newton",
             "codegen": True,
             "qp_solver": "piqp-casadi",
+        },
+    ),
+    (
+        "sqp-rti gauss-newton+codegen, dual repair, rti_max_iter 2",
+        {
+            "backend": "sqp-rti",
+            "rti_hessian": "gauss-newton",
+            "codegen": True,
+            "rti_dual_repair": True,
+            "rti_max_iter": 2,
         },
     ),
 )
@@ -220,6 +234,7 @@ def replay(
             "prep": [],
             "feedback": [],
             "ok": [],
+            "feasible": [],
             "du": [],
             "iters": [],
             "warm": [],
@@ -241,9 +256,10 @@ def replay(
             o["prep"].append(res.prep_ms)
             o["feedback"].append(res.feedback_ms)
             o["ok"].append(res.success)
+            o["feasible"].append(res.feasible)
             o["iters"].append(res.iterations)
             o["warm"].append(lam_g is not None)
-            if res.success and cyc.result.success:
+            if res.feasible and cyc.result.feasible:
                 o["du"].append(float(np.max(np.abs(res.controls[0] - cyc.result.controls[0]))))
     return out
 
@@ -258,8 +274,8 @@ def replay_table(
         f"(target for the fastest: median ≤ {target[0]:g} ms, p99 ≤ {target[1]:g} ms)",
         "",
         "| backend | median ms | p95 ms | p99 ms | p99 warm ms | CPU median ms "
-        "| prep / feedback median ms | median iters | success | IPOPT / backend (wall, CPU) "
-        "| max abs Δu₀ vs IPOPT |",
+        "| prep / feedback median ms | median iters | success (slack-free) "
+        "| IPOPT / backend (wall, CPU) | max abs Δu₀ vs IPOPT, both slack-free |",
         "|---|---:|---:|---:|---:|---:|---|---:|---:|---|---:|",
     ]
     for name, o in stats.items():
@@ -274,7 +290,7 @@ def replay_table(
         lines.append(
             f"| {name} | {med:.2f} | {_pct(o['ms'], 95):.2f} | {_pct(o['ms'], 99):.2f} | "
             f"{_pct(warm, 99):.2f} | {cpu:.2f} | {split} | {np.median(o['iters']):.0f} | "
-            f"{np.mean(o['ok']):.1%} | "
+            f"{np.mean(o['ok']):.1%} ({np.mean(o['feasible']):.1%}) | "
             f"{ref / med:.1f}×, {ref_cpu / cpu:.1f}× | {du} |"
         )
     return [*lines, ""]
