@@ -152,32 +152,16 @@ class NMPCConfig(LayeredConfig):
     fatrop_mu_init: float = 0.1  #: fatrop's initial barrier parameter (it has no dual warm start)
 
     def __post_init__(self) -> None:
-        if int(self.horizon) < 1:
-            raise ValueError(f"horizon must be >= 1 step, got {self.horizon}")
-        if not self.dt > 0:
-            raise ValueError(f"dt must be > 0 s, got {self.dt}")
-        for name in ("n_ellipse_slots", "n_polygon_slots"):
-            if int(getattr(self, name)) < 0:
-                raise ValueError(f"{name} must be >= 0")
-        if self.polygon_faces < 3 or self.drivable_faces < 1:
-            raise ValueError("polygon_faces must be >= 3 and drivable_faces >= 1")
-        if not self.slack_penalty > 0:
-            raise ValueError(f"slack_penalty must be > 0, got {self.slack_penalty}")
-        if not self.drivable_slack_factor >= 1:
-            raise ValueError(
-                f"drivable_slack_factor must be >= 1, got {self.drivable_slack_factor}"
-            )
-        if self.max_cpu_time is not None and not self.max_cpu_time > 0:
-            raise ValueError(f"max_cpu_time must be > 0 s or None, got {self.max_cpu_time}")
-        if int(self.max_iter) < 1:
-            raise ValueError(f"max_iter must be >= 1, got {self.max_iter}")
-        if self.max_iter_cold is not None and int(self.max_iter_cold) < 1:
-            raise ValueError(f"max_iter_cold must be >= 1 or None, got {self.max_iter_cold}")
+        # the settings with messages of their own first (these checks take any type)
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown NMPC backend {self.backend!r}; valid: {', '.join(BACKENDS)}")
         if self.qp_solver not in QP_SOLVERS:
             raise ValueError(
                 f"unknown sqp-rti qp_solver {self.qp_solver!r}; valid: {', '.join(QP_SOLVERS)}"
+            )
+        if self.rti_hessian not in ("gauss-newton", "exact"):
+            raise ValueError(
+                f"rti_hessian must be 'gauss-newton' or 'exact', got {self.rti_hessian!r}"
             )
         if not isinstance(self.qp_far_blocks, bool):
             raise TypeError(f"qp_far_blocks must be a bool, got {self.qp_far_blocks!r}")
@@ -186,19 +170,43 @@ class NMPCConfig(LayeredConfig):
                 raise TypeError(f"qp_screen must be a number or None, got {self.qp_screen!r}")
             if not self.qp_screen > 0:
                 raise ValueError(f"qp_screen must be > 0 or None, got {self.qp_screen!r}")
-        if self.rti_hessian not in ("gauss-newton", "exact"):
-            raise ValueError(
-                f"rti_hessian must be 'gauss-newton' or 'exact', got {self.rti_hessian!r}"
-            )
-        if not isinstance(self.codegen, bool):
-            raise TypeError(f"codegen must be True or False, got {self.codegen!r}")
-        if not isinstance(self.rti_dual_repair, bool):
-            raise TypeError(f"rti_dual_repair must be True or False, got {self.rti_dual_repair!r}")
-        if not isinstance(self.rti_rescue, bool):
-            raise TypeError(f"rti_rescue must be True or False, got {self.rti_rescue!r}")
+        for name in ("codegen", "rti_dual_repair", "rti_rescue"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.codegen_dir is not None and not isinstance(self.codegen_dir, str):
             raise TypeError(f"codegen_dir must be a path string or None, got {self.codegen_dir!r}")
-        if isinstance(self.rti_max_iter, bool) or int(self.rti_max_iter) < 1:
+        # every field against its annotation (ints, numbers, bools, ...), naming the field
+        self._check_types()
+        if self.horizon < 1:
+            raise ValueError(f"horizon must be >= 1 step, got {self.horizon}")
+        if not self.dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {self.dt}")
+        for name in ("n_ellipse_slots", "n_polygon_slots"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0")
+        if self.polygon_faces < 3 or self.drivable_faces < 1:
+            raise ValueError("polygon_faces must be >= 3 and drivable_faces >= 1")
+        for name in ("w_ref", "w_goal", "w_u", "w_du", "drivable_margin"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("eps", "tol", "acceptable_tol", "constr_viol_tol"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.acceptable_iter < 0:
+            raise ValueError(f"acceptable_iter must be >= 0, got {self.acceptable_iter}")
+        if not self.slack_penalty > 0:
+            raise ValueError(f"slack_penalty must be > 0, got {self.slack_penalty}")
+        if not self.drivable_slack_factor >= 1:
+            raise ValueError(
+                f"drivable_slack_factor must be >= 1, got {self.drivable_slack_factor}"
+            )
+        if self.max_cpu_time is not None and not self.max_cpu_time > 0:
+            raise ValueError(f"max_cpu_time must be > 0 s or None, got {self.max_cpu_time}")
+        if self.max_iter < 1:
+            raise ValueError(f"max_iter must be >= 1, got {self.max_iter}")
+        if self.max_iter_cold is not None and self.max_iter_cold < 1:
+            raise ValueError(f"max_iter_cold must be >= 1 or None, got {self.max_iter_cold}")
+        if self.rti_max_iter < 1:
             raise ValueError(f"rti_max_iter must be an int >= 1, got {self.rti_max_iter!r}")
         if not self.fatrop_mu_init > 0:
             raise ValueError(f"fatrop_mu_init must be > 0, got {self.fatrop_mu_init}")

@@ -54,3 +54,37 @@ def test_codegen_settings_are_checked() -> None:
         NMPCConfig(codegen_dir=3)  # type: ignore[arg-type]
     cfg = NMPCConfig.from_dict({"backend": "sqp-rti", "codegen": True})
     assert cfg.explicit_fields == {"backend", "codegen"}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "message"),
+    [
+        ({"max_iter": 2.5}, TypeError, "NMPCConfig.max_iter must be an int, got 2.5"),
+        ({"max_iter": "200"}, TypeError, "NMPCConfig.max_iter must be an int, got '200'"),
+        ({"horizon": 2.7}, TypeError, "NMPCConfig.horizon must be an int"),
+        ({"rti_max_iter": 1.5}, TypeError, "NMPCConfig.rti_max_iter must be an int"),
+        ({"soft": "no"}, TypeError, "NMPCConfig.soft must be True or False"),
+        ({"smooth": 1}, TypeError, "NMPCConfig.smooth must be True or False"),
+        ({"w_ref": "1"}, TypeError, "NMPCConfig.w_ref must be a number"),
+        ({"dt": float("nan")}, ValueError, "NMPCConfig.dt must be finite"),
+        ({"ipopt_options": [1]}, TypeError, "NMPCConfig.ipopt_options must be a dict"),
+        ({"w_u": -1.0}, ValueError, "w_u must be >= 0"),
+        ({"tol": -1e-4}, ValueError, "tol must be > 0"),
+        ({"eps": 0.0}, ValueError, "eps must be > 0"),
+        ({"acceptable_iter": -1}, ValueError, "acceptable_iter must be >= 0"),
+    ],
+)
+def test_every_field_is_type_and_range_checked(
+    kwargs: dict[str, object], error: type[Exception], message: str
+) -> None:
+    # a float max_iter used to be accepted (IPOPT then stopped early), a string one crashed
+    # inside CasADi at the first solve, and soft="no" counted as True
+    with pytest.raises(error, match=message.replace("(", r"\(").replace(".", r"\.")):
+        NMPCConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_numpy_scalars_and_ints_for_floats_are_accepted() -> None:
+    import numpy as np
+
+    cfg = NMPCConfig(horizon=np.int64(12), dt=1, w_u=0, soft=np.bool_(True), max_cpu_time=None)
+    assert cfg.horizon == 12 and cfg.dt == 1
