@@ -62,7 +62,6 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         )
         self._goal_bound = goal_ego_bound(self.scenario.bounds)
         self._state = np.asarray(self.scenario.start, dtype=float).copy()
-        self._warned = False
         self._world: PedestrianWorld | None = None
         self._k = 0
         self._renderer: Any = None
@@ -175,13 +174,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         self._check_reset_options(options)
         super().reset(seed=seed)
-        limit = None if self.spec is None else self.spec.max_episode_steps
-        if limit is not None and limit < int(self.config["max_steps"]) and not self._warned:
-            self._warned = True
-            gym.logger.warn(
-                f"config['max_steps'] = {self.config['max_steps']} exceeds the TimeLimit of "
-                f"{limit} steps; pass max_episode_steps={self.config['max_steps']} to gym.make"
-            )
+        self._begin_episode()
         self.scenario = self._make_scenario(self.np_random)
         self._prepare_static()
         self._state = np.asarray(self.scenario.start, dtype=float).copy()
@@ -224,6 +217,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         reward = sum(terms.values())
         terminated = bool(info["is_success"] or info["collision"] or info["offroad"])
         truncated = not terminated and self._k >= self._max_steps
+        self._end_step(terminated, truncated)
         info["reward_terms"] = terms
         if self.render_mode == "human":
             self.render()

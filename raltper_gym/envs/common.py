@@ -69,9 +69,60 @@ class CommonEnvMixin:
     #: none (``options=None`` or ``{}``), and any other key raises ``ValueError``
     reset_options: ClassVar[Mapping[str, str]] = MappingProxyType({})
 
+    #: how many times the env has been reset: a new value means a new episode (a policy
+    #: that the caller does not tell of episode starts reads it to notice one)
+    episode_count: int = 0
+
     render_mode: str | None
     config: dict[str, Any]
+    spec: Any
     _overlay: dict[str, Any]
+    _k: int  #: steps taken in the episode
+    #: the env itself ended the episode's last step (terminated or truncated); no episode
+    #: yet counts as ended
+    _ended: bool = True
+    _limit_warned: bool = False
+
+    def _begin_episode(self) -> None:
+        """Count a new episode (``reset`` calls it after seeding), and warn once when the
+        previous one was cut from outside at the TimeLimit of the env's registration before
+        ``config["max_steps"]``: Gymnasium's ``make`` wraps the env in that TimeLimit unless
+        ``max_episode_steps`` is passed, and the env cannot see the wrapper, only that its
+        episode stopped at exactly that step without it ending it."""
+        registered = self._registered_limit()
+        k, max_steps = int(getattr(self, "_k", 0)), int(self.config["max_steps"])
+        if (
+            not self._ended
+            and not self._limit_warned
+            and registered is not None
+            and k == registered < max_steps
+        ):
+            self._limit_warned = True
+            gym.logger.warn(
+                f"the last episode stopped after {k} steps, the TimeLimit of "
+                f"{self.spec.id}'s registration, before config['max_steps'] = {max_steps}: "
+                f"pass max_episode_steps={max_steps} to gym.make for longer episodes"
+            )
+        self.episode_count += 1
+        self._ended = False
+
+    def _registered_limit(self) -> int | None:
+        spec = getattr(self, "spec", None)
+        if spec is None:
+            return None
+        registered = gym.envs.registration.registry.get(spec.id)
+        return None if registered is None else registered.max_episode_steps
+
+    def _end_step(self, terminated: bool, truncated: bool) -> None:
+        """Note whether the env ended the episode with this step (``step`` calls it)."""
+        self._ended = bool(terminated or truncated)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the renderer holds matplotlib's figure and module: a copy draws its own frames
+        state = dict(self.__dict__)
+        if "_renderer" in state:
+            state["_renderer"] = None
+        return state
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:

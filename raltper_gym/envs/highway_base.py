@@ -340,12 +340,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         self._check_reset_options(options)
         super().reset(seed=seed)
-        limit = None if self.spec is None else self.spec.max_episode_steps
-        if limit is not None and limit < int(self.config["max_steps"]):
-            gym.logger.warn(
-                f"config['max_steps'] = {self.config['max_steps']} exceeds the TimeLimit of "
-                f"{limit} steps; pass max_episode_steps={self.config['max_steps']} to gym.make"
-            )
+        self._begin_episode()
         traffic_seed = int(self.np_random.integers(0, 2**31 - 1))
         noise_seed = int(self.np_random.integers(0, 2**63 - 1))
         _, inner_info = self._inner.reset(seed=traffic_seed)
@@ -382,6 +377,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
         info, terminate = self._evaluate(at_limit=at_limit, inner_info=inner_info)
         terminated = bool(terminate or info["collision"] or info["offroad"])
         truncated = bool(not terminated and at_limit)
+        self._end_step(terminated, truncated)
         info["applied_action"] = u
         if self.render_mode == "human":
             self.render()

@@ -43,3 +43,61 @@ def test_render_without_render_mode_warns_and_returns_none() -> None:
         assert env.render() is None
     with pytest.raises(ValueError, match="render_mode must be one of"):
         gym.make("RaltperLane-v0", render_mode="video")
+
+
+def _run_out(env: gym.Env) -> int:  # type: ignore[type-arg]
+    steps = 0
+    while True:
+        steps += 1
+        *_, terminated, truncated, _ = env.step(np.zeros(2))
+        if terminated or truncated:
+            return steps
+
+
+@pytest.mark.parametrize("env_id", ["RaltperLane-v0", "RaltperLaneCrowd-v0"])
+def test_episode_count_counts_resets(env_id: str) -> None:
+    env = gym.make(env_id, config={"max_steps": 3}, max_episode_steps=3)
+    assert env.unwrapped.episode_count == 0
+    for n in (1, 2, 3):
+        env.reset(seed=n)
+        assert env.unwrapped.episode_count == n
+        _run_out(env)
+        assert env.unwrapped.episode_count == n  # steps do not count
+
+
+def test_a_registration_time_limit_below_max_steps_is_named_once() -> None:
+    # the env cannot see gym.make's TimeLimit; the warning used to read spec.max_episode_steps
+    # of the unwrapped env, which Gymnasium leaves at None, so it never fired
+    env = gym.make("RaltperLane-v0", config={"max_steps": 500})  # TimeLimit: 300 steps
+    env.reset(seed=0)
+    assert _run_out(env) == 300
+    with pytest.warns(UserWarning, match=r"stopped after 300 steps.*max_episode_steps=500"):
+        env.reset(seed=1)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _run_out(env)
+        env.reset(seed=2)  # once
+        long = gym.make("RaltperLane-v0", config={"max_steps": 500}, max_episode_steps=500)
+        long.reset(seed=0)
+        assert _run_out(long) == 500
+        long.reset(seed=1)  # the env ended its own episode: nothing to say
+
+
+def test_an_env_that_has_rendered_pickles_and_copies() -> None:
+    import copy
+    import pickle
+
+    env = gym.make("RaltperOpenAreaDynamic-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    copies = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    for other in copies:
+        assert np.array_equal(other.render(), frame)  # draws its own frames
+        assert other.unwrapped.episode_count == 1
+    action = np.array([0.5, 0.1])
+    obs = env.step(action)[0]
+    for other in copies:  # the same episode goes on in the copies
+        assert all(np.array_equal(obs[k], v) for k, v in other.step(action)[0].items())
+    env.close()
