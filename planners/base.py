@@ -86,10 +86,19 @@ class PerEnvPolicy(ABC):
     :meth:`predict` splits a (batched or single) Dict observation, calls :meth:`_act` for
     each env index with whether an episode starts there, and stacks the actions (float32);
     subclasses set ``n_envs`` and ``last_info`` and implement :meth:`_act`.
+
+    An episode starts where ``episode_start`` says so, and, for a policy that knows its env
+    (``_view``), where the env's ``episode_count`` changed since the last ``predict``: a
+    caller that resets the env without passing ``episode_start`` (a plain Gymnasium loop)
+    does not leave the policy on the previous episode's map.
     """
 
     n_envs: int
     last_info: list[dict[str, Any]]
+    #: the env(s) acted in (an :class:`~planners.env_view.EnvView`), or None
+    _view: Any = None
+    #: each env's ``episode_count`` at the last ``predict`` (None: not yet, or not counted)
+    _seen_counts: list[int | None] | None = None
 
     def predict(
         self,
@@ -108,12 +117,18 @@ class PerEnvPolicy(ABC):
             raise ValueError(
                 f"policy was built for {self.n_envs} envs, got {len(per_env)} observations"
             )
+        starts = [episode_start is not None and bool(episode_start[i]) for i in range(self.n_envs)]
+        if self._view is not None:
+            counts = [self._view.episode_count(i) for i in range(self.n_envs)]
+            seen = self._seen_counts or [None] * self.n_envs
+            starts = [
+                start or (count is not None and last is not None and count != last)
+                for start, count, last in zip(starts, counts, seen, strict=True)
+            ]
+            self._seen_counts = counts
         actions = [
-            np.asarray(
-                self._act(i, obs, episode_start is not None and bool(episode_start[i])),
-                dtype=np.float32,
-            )
-            for i, obs in enumerate(per_env)
+            np.asarray(self._act(i, obs, start), dtype=np.float32)
+            for i, (obs, start) in enumerate(zip(per_env, starts, strict=True))
         ]
         self._after_predict()
         return (np.stack(actions) if batched else actions[0]), state

@@ -117,7 +117,9 @@ class PathFollowerPolicy(PerEnvPolicy):
     def from_env(cls, env: Any, config: PathFollowerConfig | None = None) -> PathFollowerPolicy:
         """A path follower for ``env`` (Gymnasium env or VecEnv)."""
         view = env_view(env).check_native_actions()
-        return cls(view.scenario, view.model, view.num_envs, config)
+        policy = cls(view.scenario, view.model, view.num_envs, config)
+        policy._view = view  # episode starts the caller does not pass (PerEnvPolicy)
+        return policy
 
     def reset(self) -> None:
         """Forget the paths; the next ``predict`` searches again."""

@@ -49,6 +49,7 @@ class EnvView(ABC):
         self.env = env
         self._model: VehicleModel | None = None
         self._config: dict[str, Any] | None = None
+        self._counts: bool | None = None  #: whether the env(s) count their episodes
 
     # a copy of a policy acts in the same env(s): the view is shared, not copied (a copied env
     # would keep the scenario of the episode it was copied in, and SB3's VecEnvs and highway-env
@@ -148,6 +149,14 @@ class EnvView(ABC):
             )
         return self
 
+    def check_native_observations(self) -> EnvView:
+        """Raise ``TypeError`` when an observation wrapper changes the shape of a key of the
+        env's own observation (``FrameStackObservation``, …): the planners read one
+        observation of the env itself (a stack would be read as a batch of envs). Keys a
+        wrapper adds (``TimeAwareObservation``) are fine. Only a single env is checked (the
+        envs inside a vector env are not reachable). Returns ``self``."""
+        return self
+
     @property
     def model(self) -> VehicleModel:
         """The vehicle model of the envs (asked once)."""
@@ -179,6 +188,13 @@ class EnvView(ABC):
         spec = self._spec
         return None if spec is None else str(spec.id)
 
+    def episode_count(self, index: int) -> int | None:
+        """How many times env ``index`` has been reset (``episode_count``, which every
+        raltper_gym env defines), or None for an env without the counter."""
+        if self._counts is None:  # asked once: SB3's get_attr of a missing name kills a worker
+            self._counts = self._has("episode_count")
+        return int(self._get("episode_count", index)) if self._counts else None
+
     def scenario(self, index: int) -> Scenario:
         """The current scenario of env ``index`` (read at every episode start)."""
         if not 0 <= index < self.num_envs:
@@ -198,6 +214,26 @@ class _SingleEnv(EnvView):
 
     def _get(self, name: str, index: int = 0) -> Any:
         return getattr(self._base, name)
+
+    def check_native_observations(self) -> EnvView:
+        outer, own = self.env.observation_space, getattr(self._base, "observation_space", None)
+        if not isinstance(own, gym.spaces.Dict) or outer is own:
+            return self
+        changed = [
+            f"{key!r} {sub.shape} -> "
+            + (str(outer[key].shape) if key in outer.spaces else "missing")
+            for key, sub in own.spaces.items()
+            if not isinstance(outer, gym.spaces.Dict)
+            or key not in outer.spaces
+            or outer[key].shape != sub.shape
+        ]
+        if changed and isinstance(outer, gym.spaces.Dict):
+            raise TypeError(
+                "the planners read the env's own observation, but a wrapper changes it ("
+                + "; ".join(changed)
+                + ", e.g. FrameStackObservation): build the policy on the env inside it"
+            )
+        return self
 
     def _has(self, name: str) -> bool:
         return hasattr(self._base, name)

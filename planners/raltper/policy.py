@@ -40,6 +40,8 @@ class EnvFacts:
     def of(cls, view: EnvView) -> EnvFacts:
         view.check_native_actions()
         space = view.single_observation_space
+        if isinstance(space, gym.spaces.Dict):
+            view.check_native_observations()
         if not isinstance(space, gym.spaces.Dict):
             raise TypeError(
                 "RALTPER needs the Dict observation of a raltper_gym env; do not flatten it "
@@ -59,7 +61,8 @@ class RaltperPolicy(PerEnvPolicy):
     Build it with :meth:`from_env`. ``predict`` (SB3's, from :class:`PerEnvPolicy`) takes a
     batched or single Dict observation; an observation of another env, or with keys missing,
     raises ``ValueError`` naming what does not match. It reads the current ``scenario`` at
-    each episode start (``episode_start``, or a pose jump when the caller passes none).
+    each episode start: ``episode_start``, or, when the caller passes none, a change of the
+    env's ``episode_count`` (:class:`~planners.base.PerEnvPolicy`) or a pose jump.
     ``last_info`` holds one diagnostics dict per env after each ``predict``; :meth:`stats`
     the per-env counts.
     """

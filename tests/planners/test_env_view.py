@@ -168,3 +168,14 @@ def test_a_vec_env_that_normalises_observations_is_refused() -> None:
     policy = RaltperPolicy.from_env(rewards_only)
     action, _ = policy.predict(rewards_only.reset())
     assert action.shape == (1, 2)
+
+
+def test_a_wrapper_that_stacks_observations_is_refused() -> None:
+    """``FrameStackObservation`` used to be accepted, and ``predict`` then read the stack as
+    a batch of envs ("policy was built for 1 envs, got 2 observations")."""
+    stacked = gym.wrappers.FrameStackObservation(_make(), 2)
+    with pytest.raises(TypeError, match=r"'ego' \(3,\) -> \(2, 3\).*inside it"):
+        RaltperPolicy.from_env(stacked)
+    plain = gym.wrappers.RecordEpisodeStatistics(_make())  # same observation: fine
+    obs, _ = plain.reset(seed=0)
+    assert RaltperPolicy.from_env(plain).predict(obs)[0].shape == (2,)

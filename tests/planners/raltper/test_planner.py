@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 
 import raltper_gym  # noqa: F401
 from planners import DiskPolicy, RaltperConfig, RaltperPolicy
+from planners.baselines import PathFollowerPolicy
 from raltper_gym.geometry import Ellipse, distance
 
 
@@ -187,6 +189,40 @@ def test_new_episode_detected_without_episode_start() -> None:
     obs, _ = env.reset(seed=0)  # the caller resets without telling the policy
     policy.predict(obs)
     assert policy.stats()[0]["replans"] == 2  # a fresh Hybrid A* search for the new episode
+
+
+@pytest.mark.parametrize("make", [RaltperPolicy.from_env, PathFollowerPolicy.from_env])
+def test_new_episode_ending_near_its_start_is_detected_without_episode_start(
+    make: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # an episode cut short near the start: the next starts where it ended (no pose jump), so
+    # the policies used to keep the previous episode's map (here another random layout)
+    env = gym.make("RaltperOpenArea-v0", config={"layout": "random", "max_steps": 2})
+    policy = make(env)
+    searched: list[object] = []  # the scenario each path search read
+    if isinstance(policy, PathFollowerPolicy):
+        real = policy._plan
+
+        def spy(i: int, pose: np.ndarray) -> np.ndarray:
+            searched.append(env.unwrapped.scenario)
+            return real(i, pose)
+
+        monkeypatch.setattr(policy, "_plan", spy)
+    maps = []
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        maps.append(env.unwrapped.scenario)
+        done = False
+        while not done:
+            action, _ = policy.predict(obs)  # no episode_start, as in a plain Gymnasium loop
+            if isinstance(policy, RaltperPolicy):
+                assert policy.planners[0] is not None
+                assert policy.planners[0].scenario is env.unwrapped.scenario
+            obs, _, terminated, truncated, _ = env.step(action)
+            done = terminated or truncated
+    assert [str(o) for o in maps[0].static_obstacles] != [str(o) for o in maps[1].static_obstacles]
+    if isinstance(policy, PathFollowerPolicy):  # one search per episode, on its own map
+        assert searched == maps
 
 
 # ------------------------------------------------------------------------ closed loops (slow)
