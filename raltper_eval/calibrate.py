@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from raltper_eval.evaluate import check_budget_alphas
 from raltper_eval.executors import BACKENDS, check_seed, check_workers, run_tasks
 from raltper_eval.records import jsonable, write_json
 from raltper_eval.rollout import build_policy, make_env, one_line
@@ -237,14 +238,9 @@ def _check(
         raise ValueError("give at least one α, e.g. --alpha 0.01,0.05,0.1,0.2")
     for a in alphas:
         check_alpha(a)
-    distinct = len(set(alphas))
-    if budget is not None and distinct > 1:
-        # RaltperConfig.risk_budget replaces the per-step α: every α cell would plan the same
-        raise ValueError(
-            f"a risk budget (β = {budget}) plans under β split over steps and obstacles and "
-            f"ignores α, so the {distinct} α values would run identical cells: give one α "
-            "with --risk-budget, or leave --risk-budget out to calibrate α"
-        )
+    check_budget_alphas(
+        alphas, budget, "give one α with --risk-budget, or leave --risk-budget out to calibrate α"
+    )
     known = TrackerKind.__args__  # type: ignore[attr-defined]
     for t in trackers:
         if t not in known:

@@ -49,7 +49,14 @@ from raltper_eval.rollout import (
 )
 from raltper_eval.summary import ordered, summarize, sweep_summary
 
-__all__ = ["EvaluationResult", "check_policy_name", "evaluate", "label", "parse_alphas"]
+__all__ = [
+    "EvaluationResult",
+    "check_budget_alphas",
+    "check_policy_name",
+    "evaluate",
+    "label",
+    "parse_alphas",
+]
 
 #: the first seeds whose rows keep their trajectories for the plots (with the plot seed); the
 #: others keep their per-step timings only, so a large sweep's rows stay small in memory
@@ -208,7 +215,24 @@ def _env_name(env: gym.Env) -> str:
     return str(env.spec.id) if env.spec is not None else type(env.unwrapped).__name__
 
 
-def _check_alphas(alpha_values: Sequence[float], policies: Sequence[str]) -> list[float]:
+def check_budget_alphas(alphas: Sequence[float], budget: float | None, fix: str) -> None:
+    """``ValueError`` ending in ``fix`` when a risk budget β meets several α values: the
+    planner then plans under β split over steps and obstacles and does not use α
+    (``RaltperConfig.risk_budget``), so every α would run the same cell under another label
+    (:func:`evaluate`'s α sweep and :func:`~raltper_eval.calibrate.calibrate` alike)."""
+    distinct = len(set(alphas))
+    if budget is not None and distinct > 1:
+        raise ValueError(
+            f"a risk budget (β = {budget}) plans under β split over steps and obstacles and "
+            f"ignores α, so the {distinct} α values would run identical cells: {fix}"
+        )
+
+
+def _check_alphas(
+    alpha_values: Sequence[float],
+    policies: Sequence[str],
+    policy_config: Mapping[str, Any] | None = None,
+) -> list[float]:
     alphas = [float(a) for a in alpha_values]
     for a in alphas:
         if not 0.0 < a < 1.0:
@@ -220,6 +244,11 @@ def _check_alphas(alpha_values: Sequence[float], policies: Sequence[str]) -> lis
             "--alpha sweeps the risk-aware MPC policies; add --policy raltper "
             "--policy raltper-halfspace (or disk)"
         )
+    # the swept policies (RISK_POLICIES, all MPC policies) all take --policy-config's β
+    budget = (policy_config or {}).get("risk_budget")
+    check_budget_alphas(
+        alphas, budget, "give one --alpha, or drop risk_budget from --policy-config to sweep α"
+    )
     return sorted(alphas)
 
 
@@ -310,6 +339,8 @@ def evaluate(
         alpha_values: an α sweep: the risk-aware MPC policies among ``policies`` (``raltper``,
             ``raltper-halfspace``, ``disk``) run at each α (labels ``raltper@alpha=0.05``);
             the others run once. Adds ``sweep.csv``, ``sweep.json`` and ``sweep_*.png``.
+            Several α with ``policy_config["risk_budget"]`` raise ``ValueError``: the
+            planner then plans under β and ignores α (identical cells).
         env_config: the env's ``config=`` for every episode.
         policy_config: :class:`~planners.RaltperConfig` fields (plain values) for the MPC
             policies; the others ignore it. ``policy_kwargs`` is its former name.
@@ -351,7 +382,7 @@ def evaluate(
     elif realtime not in (None, False):
         model = ComputeModel.parse(realtime)  # type: ignore[arg-type]
     n_workers = check_workers(workers)
-    alphas = _check_alphas(alpha_values, policies) if alpha_values else None
+    alphas = _check_alphas(alpha_values, policies, policy_config) if alpha_values else None
     seeds = list(range(int(seed), int(seed) + int(episodes)))
     plot_seed = seeds[0] if plot_seed is None else int(plot_seed)
     if plot_seed not in seeds:

@@ -273,3 +273,36 @@ def test_trajectory_and_field_metrics_of_a_short_episode() -> None:
     assert math.isfinite(row["min_clearance_m"]) and len(row["world"]) == 16
     assert row["policy_calls"] == 6 and row["busy_steps"] == 0 and row["deadline_misses"] == 0
     assert row["trajectory"]["compute_ms"].shape == (6,)
+
+
+def _no_episode(*args: Any, **kwargs: Any) -> dict[str, Any]:
+    raise AssertionError("an episode ran")
+
+
+def test_an_alpha_sweep_under_a_risk_budget_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """With ``risk_budget`` in the policy config every swept policy plans under β and ignores
+    α: several α values would run identical cells under different labels (as calibrate
+    refuses). One α with a budget still runs (the α only labels the cell)."""
+    from raltper_eval.cli import main
+
+    monkeypatch.setattr(rollout, "run_episode", _no_episode)
+    fix = "give one --alpha, or drop risk_budget from --policy-config to sweep α"
+    with pytest.raises(ValueError, match=rf"would run identical cells: {fix}"):
+        evaluate(
+            LANE, ["raltper", "disk", "astar"], episodes=1, alpha_values=[0.01, 0.3],
+            policy_config={"risk_budget": 0.05}, out=tmp_path / "api", **QUIET,
+        )  # fmt: skip
+    argv = ["evaluate", "--env", LANE, "--policy", "raltper", "--alpha", "0.01,0.3"]
+    argv += ["--policy-config", '{"risk_budget": 0.05}', "--episodes", "1", "--workers", "1"]
+    assert main([*argv, "--no-progress", "--out", str(tmp_path / "cli")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("raltper evaluate: error: a risk budget (β = 0.05)") and fix in line
+    assert not (tmp_path / "api").exists() and not (tmp_path / "cli").exists()
+    # a null budget is no budget: the sweep passes the check (and reaches the episodes)
+    with pytest.raises(AssertionError, match="an episode ran"):
+        evaluate(
+            LANE, ["raltper"], episodes=1, alpha_values=[0.01, 0.3],
+            policy_config={"risk_budget": None}, env_config={"max_steps": 2}, **QUIET,
+        )  # fmt: skip
