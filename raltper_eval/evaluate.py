@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import operator
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -252,6 +253,42 @@ def _check_alphas(
     return sorted(alphas)
 
 
+def _check_count(value: Any, flag: str) -> int:
+    """``value`` as an int >= 1: ``TypeError`` unless an integer (not a bool: ``True`` is not
+    a count), ``ValueError`` below 1; the message names ``flag``."""
+    try:
+        n = operator.index(value)  # ints and numpy integers, not floats or strings
+    except TypeError:
+        n = None
+    if n is None or isinstance(value, bool):
+        raise TypeError(f"{flag} must be an integer, got {value!r}")
+    if n < 1:
+        raise ValueError(f"{flag} must be >= 1, got {n}")
+    return n
+
+
+def _check_policies(policies: Any) -> list[str]:
+    """The policy names of ``policies``: a list (any iterable but a mapping) of names, or one
+    name as a bare string; ``TypeError`` for anything else, e.g. a policy object (every
+    episode builds a fresh policy from its name)."""
+    if isinstance(policies, str):
+        return [policies]  # one name, not its characters
+    if isinstance(policies, (Mapping, bytes)) or not isinstance(policies, Iterable):
+        raise TypeError(
+            "policies must be a list of policy names, e.g. ['raltper', 'nominal'], got "
+            f"{type(policies).__name__}"
+        )
+    names = list(policies)
+    for p in names:
+        if not isinstance(p, str):
+            raise TypeError(
+                "policies must be a list of policy names (str), e.g. ['raltper', "
+                f"'ppo:model.zip'], got a {type(p).__name__} among them: evaluate builds a "
+                "fresh policy from its name for every episode, so it takes names, not objects"
+            )
+    return names
+
+
 def _runs(
     policies: Sequence[str],
     policy_config: Mapping[str, Any] | None,
@@ -327,8 +364,10 @@ def evaluate(
 
     Args:
         env_id: registered environment id.
-        policies: policy names (:data:`planners.POLICY_NAMES`, ``ppo:PATH``, ``sac:PATH``).
-        episodes: seeds per policy.
+        policies: a list of policy names (:data:`planners.POLICY_NAMES`, ``ppo:PATH``,
+            ``sac:PATH``); a bare string is one name. Not policy objects (``TypeError``):
+            every episode builds a fresh policy from its name.
+        episodes: seeds per policy (an int >= 1).
         seed: the first seed.
         workers: processes for ``process`` / CPUs of a local Ray (default: the cores).
         backend: ``serial``, ``process`` or ``ray``; default ``process`` when there are
@@ -363,15 +402,16 @@ def evaluate(
     ``summary.json`` summarizes them (with ``"interrupted": true``); ``resume`` continues it.
     """
     t0 = time.perf_counter()
-    policies = list(policies)
+    policies = _check_policies(policies)
     if not policies:
         raise ValueError("give at least one policy, e.g. --policy raltper")
     dup = sorted({p for p in policies if policies.count(p) > 1})
     if dup:
         raise ValueError(f"policy {dup[0]!r} is given twice; give each policy once")
-    if int(episodes) < 1:
-        raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    episodes = _check_count(episodes, "--episodes")
     seed = check_seed(seed)
+    if workers is not None:
+        workers = _check_count(workers, "--workers")
     if policy_kwargs is not None:
         policy_config = {**(policy_kwargs or {}), **(policy_config or {})}
     if policy_config is not None and not isinstance(policy_config, Mapping):

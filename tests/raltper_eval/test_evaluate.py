@@ -306,3 +306,28 @@ def test_an_alpha_sweep_under_a_risk_budget_is_refused(
             LANE, ["raltper"], episodes=1, alpha_values=[0.01, 0.3],
             policy_config={"risk_budget": None}, env_config={"max_steps": 2}, **QUIET,
         )  # fmt: skip
+
+
+def test_policies_episodes_and_workers_are_type_checked(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``policies`` is a list of names (a bare string is one name, not its characters);
+    ``episodes`` and ``workers`` are integers (not floats, not bools), named in the message."""
+    (row,) = evaluate(LANE, "random", episodes=1, env_config={"max_steps": 2}, **QUIET).rows
+    assert row["policy"] == "random"
+    monkeypatch.setattr(rollout, "run_episode", _no_episode)
+    policy = make_policy("random", gym.make(LANE))
+    for bad in ([policy], policy, 3, {"random": 1}, None):
+        with pytest.raises(TypeError, match="policies must be a list of policy names"):
+            evaluate(LANE, bad, episodes=1, **QUIET)  # type: ignore[arg-type]
+    for kwargs, message in (
+        ({"episodes": 2.5}, "--episodes must be an integer, got 2.5"),
+        ({"episodes": True}, "--episodes must be an integer, got True"),
+        ({"episodes": "2"}, "--episodes must be an integer, got '2'"),
+        ({"workers": 1.5}, "--workers must be an integer, got 1.5"),
+        ({"workers": True}, "--workers must be an integer, got True"),
+    ):
+        with pytest.raises(TypeError, match=message):
+            evaluate(LANE, ["random"], **{"episodes": 1, **kwargs}, **QUIET)
+    with pytest.raises(ValueError, match="--workers must be >= 1, got 0"):
+        evaluate(LANE, ["random"], episodes=1, workers=0, **QUIET)
+    with pytest.raises(ValueError, match="--episodes must be >= 1, got 0"):
+        evaluate(LANE, ["random"], episodes=np.int64(0), **QUIET)  # numpy integers are integers
