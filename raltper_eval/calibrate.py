@@ -252,6 +252,34 @@ def _check(
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
 
 
+#: the RaltperConfig fields calibrate sets per combination, and the flag that sweeps each
+SWEPT_FIELDS = {"alpha": "--alpha", "tracker": "--tracker", "risk_bound": "--risk-bound"}
+
+
+def _check_policy_config(
+    policy_config: Mapping[str, Any] | None, risk_budget: float | None
+) -> None:
+    """``ValueError`` for a policy config that sets a field calibrate sets itself (each
+    combination's α, tracker and bound, and ``--risk-budget``): it would be replaced
+    silently."""
+    if policy_config is None:
+        return
+    if not isinstance(policy_config, Mapping):
+        raise ValueError(f"--policy-config must be a JSON object, got {policy_config!r}")
+    for key, flag in SWEPT_FIELDS.items():
+        if key in policy_config:
+            raise ValueError(
+                f"--policy-config sets {key!r}, which calibrate sets for each combination "
+                f"(it would be replaced): give it with {flag} instead, e.g. "
+                f"{flag} {policy_config[key]}"
+            )
+    if risk_budget is not None and "risk_budget" in policy_config:
+        raise ValueError(
+            "the risk budget is given twice (--risk-budget and --policy-config's risk_budget); "
+            "give it once, with --risk-budget"
+        )
+
+
 def calibrate(
     env_id: str,
     alphas: Sequence[float],
@@ -273,14 +301,16 @@ def calibrate(
     """Measure the realised risk of every (α, tracker, bound) on seeds ``seed …``.
 
     Every bad input raises ``ValueError`` before the first episode (the env and a policy of
-    each combination are built on a probe env first). ``out`` receives
+    each combination are built on a probe env first): among them a ``policy_config`` that
+    sets ``alpha``, ``tracker`` or ``risk_bound`` (calibrate sets them per combination: give
+    them in ``alphas``, ``trackers``, ``risk_bounds``). ``out`` receives
     ``calibration_episodes.csv``-like rows in ``calibration.json`` and ``reliability.png``.
     """
     t0 = time.perf_counter()
-    budget = risk_budget
-    if budget is None and policy_config is not None:
-        budget = policy_config.get("risk_budget")
-    _check(alphas, trackers, risk_bounds, episodes, budget)
+    _check_policy_config(policy_config, risk_budget)
+    if risk_budget is None and policy_config is not None:
+        risk_budget = policy_config.get("risk_budget")  # the results are then against it
+    _check(alphas, trackers, risk_bounds, episodes, risk_budget)
     seed = check_seed(seed)
     n_workers = check_workers(workers)
     backend = backend or ("process" if n_workers > 1 else "serial")

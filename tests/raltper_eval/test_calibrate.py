@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from scipy.stats import binomtest
 
+import raltper_eval.calibrate as calibrate_module
 from raltper_eval.calibrate import _count, calibrate, frequency
 from raltper_eval.cli import main
 from raltper_gym.geometry import Polygon
@@ -88,3 +90,49 @@ def test_a_risk_budget_takes_one_alpha() -> None:
     for kwargs in ({"risk_budget": 0.05}, {"policy_config": {"risk_budget": 0.05}}):
         with pytest.raises(ValueError, match="give one α with --risk-budget"):
             calibrate("RaltperLane-v0", [0.05, 0.1], 1, **kwargs)  # type: ignore[arg-type]
+
+
+def _no_episode(*args: Any, **kwargs: Any) -> dict[str, Any]:
+    raise AssertionError("an episode ran")
+
+
+@pytest.mark.parametrize(
+    ("config", "flag"),
+    [
+        ('{"tracker": "ukf", "alpha": 0.3}', "--alpha 0.3"),
+        ('{"tracker": "ukf"}', "--tracker ukf"),
+        ('{"risk_bound": "halfspace"}', "--risk-bound halfspace"),
+    ],
+)
+def test_a_policy_config_that_sets_a_swept_field_is_refused(
+    config: str,
+    flag: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """calibrate sets α, the tracker and the bound for each combination: the same fields in
+    --policy-config would be replaced silently, so they are refused, naming the flag."""
+    monkeypatch.setattr(calibrate_module, "calibration_episode", _no_episode)
+    argv = ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.1", "--episodes", "1"]
+    argv += ["--policy-config", config, "--no-progress", "--out", str(tmp_path / "out")]
+    assert main(argv) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("raltper calibrate: error: --policy-config sets ")
+    assert f"give it with {flag.split()[0]} instead, e.g. {flag}" in line
+    with pytest.raises(ValueError, match=f"e.g. {flag}"):
+        calibrate("RaltperLane-v0", [0.1], 1, policy_config=json.loads(config))
+    # a risk budget given twice is refused; given once, in the policy config, the results
+    # are against it (as with --risk-budget)
+    with pytest.raises(ValueError, match="risk budget is given twice"):
+        calibrate("RaltperLane-v0", [0.1], 1, risk_budget=0.05, policy_config={"risk_budget": 0.1})
+
+    def counted(task: calibrate_module.CalibrationTask) -> dict[str, Any]:
+        assert calibrate_module._settings(task)["risk_budget"] == 0.1
+        return calibrate_module._error_row(task, RuntimeError("not run")) | {"status": "ok"}
+
+    monkeypatch.setattr(calibrate_module, "calibration_episode", counted)
+    result = calibrate(
+        "RaltperLane-v0", [0.1], 1, policy_config={"risk_budget": 0.1}, workers=1, plots=False
+    )
+    assert result.risk_budget == 0.1 and all(c["risk_budget"] == 0.1 for c in result.combos)
