@@ -280,6 +280,36 @@ def _check_policy_config(
         )
 
 
+def has_dynamic_obstacles(env_cls: type) -> bool:
+    """Whether the env class has dynamic obstacles (walkers or cars), read from its default
+    config without building it: the envs with dynamic obstacles take
+    ``config["detection_range"]`` (late detection, :mod:`raltper_gym.envs.observation`)."""
+    defaults = getattr(env_cls, "default_config", None)
+    return callable(defaults) and "detection_range" in defaults()
+
+
+def _check_dynamic(env: Any) -> None:
+    """``ValueError`` naming the envs that have them, for an env without dynamic obstacles:
+    its plans hold no chance constraints, so there is nothing to calibrate."""
+    if has_dynamic_obstacles(type(env.unwrapped)):
+        return
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    ids: list[str] = []
+    for env_id, spec in sorted(gym.registry.items()):
+        if env_id.startswith("Raltper"):
+            entry = spec.entry_point
+            cls = load_env_creator(entry) if isinstance(entry, str) else entry
+            if isinstance(cls, type) and has_dynamic_obstacles(cls):
+                ids.append(env_id)
+    name = env.spec.id if env.spec is not None else type(env.unwrapped).__name__
+    raise ValueError(
+        f"{name} has no dynamic obstacles, so its plans hold no chance constraints to "
+        f"calibrate; choose an env with walkers or cars: {', '.join(ids)}"
+    )
+
+
 def calibrate(
     env_id: str,
     alphas: Sequence[float],
@@ -301,9 +331,10 @@ def calibrate(
     """Measure the realised risk of every (α, tracker, bound) on seeds ``seed …``.
 
     Every bad input raises ``ValueError`` before the first episode (the env and a policy of
-    each combination are built on a probe env first): among them a ``policy_config`` that
-    sets ``alpha``, ``tracker`` or ``risk_bound`` (calibrate sets them per combination: give
-    them in ``alphas``, ``trackers``, ``risk_bounds``). ``out`` receives
+    each combination are built on a probe env first): among them an env without dynamic
+    obstacles (nothing to calibrate) and a ``policy_config`` that sets ``alpha``,
+    ``tracker`` or ``risk_bound`` (calibrate sets them per combination: give them in
+    ``alphas``, ``trackers``, ``risk_bounds``). ``out`` receives
     ``calibration_episodes.csv``-like rows in ``calibration.json`` and ``reliability.png``.
     """
     t0 = time.perf_counter()
@@ -320,6 +351,7 @@ def calibrate(
     combos = list(itertools.product([float(a) for a in alphas], trackers, risk_bounds))
     probe = make_env(env_id, env_config)
     try:
+        _check_dynamic(probe)
         for a, t, b in combos:
             task = CalibrationTask(
                 env_id, seeds[0], a, t, b, env_config, policy_config, risk_budget

@@ -136,3 +136,24 @@ def test_a_policy_config_that_sets_a_swept_field_is_refused(
         "RaltperLane-v0", [0.1], 1, policy_config={"risk_budget": 0.1}, workers=1, plots=False
     )
     assert result.risk_budget == 0.1 and all(c["risk_budget"] == 0.1 for c in result.combos)
+
+
+def test_an_env_without_dynamic_obstacles_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """RaltperOpenArea-v0 and RaltperParking-v0 (parked cars are static) have no dynamic
+    obstacles, so no chance constraints: refused before any episode, naming the envs that
+    have them (the walker envs and the highway's cars)."""
+    monkeypatch.setattr(calibrate_module, "calibration_episode", _no_episode)
+    for env_id in ("RaltperOpenArea-v0", "RaltperParking-v0"):
+        argv = ["calibrate", "--env", env_id, "--alpha", "0.1", "--episodes", "1"]
+        assert main([*argv, "--no-progress", "--out", str(tmp_path / "out")]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line.startswith(f"raltper calibrate: error: {env_id} has no dynamic obstacles")
+        envs = line.split("walkers or cars: ")[1].split(", ")
+        assert "RaltperLane-v0" in envs and "RaltperHighway-v0" in envs
+        assert "RaltperOpenAreaDynamic-v0" in envs and len(envs) == 6
+        assert not any(e in envs for e in ("RaltperOpenArea-v0", "RaltperParking-v0"))
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(ValueError, match="RaltperOpenArea-v0 has no dynamic obstacles"):
+        calibrate("RaltperOpenArea-v0", [0.1], 1)
