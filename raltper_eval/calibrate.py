@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from raltper_eval.evaluate import check_budget_alphas
 from raltper_eval.executors import BACKENDS, check_seed, check_workers, run_tasks
 from raltper_eval.records import jsonable, write_json
 from raltper_eval.rollout import build_policy, make_env, one_line
@@ -237,14 +238,9 @@ def _check(
         raise ValueError("give at least one α, e.g. --alpha 0.01,0.05,0.1,0.2")
     for a in alphas:
         check_alpha(a)
-    distinct = len(set(alphas))
-    if budget is not None and distinct > 1:
-        # RaltperConfig.risk_budget replaces the per-step α: every α cell would plan the same
-        raise ValueError(
-            f"a risk budget (β = {budget}) plans under β split over steps and obstacles and "
-            f"ignores α, so the {distinct} α values would run identical cells: give one α "
-            "with --risk-budget, or leave --risk-budget out to calibrate α"
-        )
+    check_budget_alphas(
+        alphas, budget, "give one α with --risk-budget, or leave --risk-budget out to calibrate α"
+    )
     known = TrackerKind.__args__  # type: ignore[attr-defined]
     for t in trackers:
         if t not in known:
@@ -254,6 +250,64 @@ def _check(
             raise ValueError(f"unknown risk bound {b!r}; choose from ellipse, halfspace")
     if int(episodes) < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
+
+
+#: the RaltperConfig fields calibrate sets per combination, and the flag that sweeps each
+SWEPT_FIELDS = {"alpha": "--alpha", "tracker": "--tracker", "risk_bound": "--risk-bound"}
+
+
+def _check_policy_config(
+    policy_config: Mapping[str, Any] | None, risk_budget: float | None
+) -> None:
+    """``ValueError`` for a policy config that sets a field calibrate sets itself (each
+    combination's α, tracker and bound, and ``--risk-budget``): it would be replaced
+    silently."""
+    if policy_config is None:
+        return
+    if not isinstance(policy_config, Mapping):
+        raise ValueError(f"--policy-config must be a JSON object, got {policy_config!r}")
+    for key, flag in SWEPT_FIELDS.items():
+        if key in policy_config:
+            raise ValueError(
+                f"--policy-config sets {key!r}, which calibrate sets for each combination "
+                f"(it would be replaced): give it with {flag} instead, e.g. "
+                f"{flag} {policy_config[key]}"
+            )
+    if risk_budget is not None and "risk_budget" in policy_config:
+        raise ValueError(
+            "the risk budget is given twice (--risk-budget and --policy-config's risk_budget); "
+            "give it once, with --risk-budget"
+        )
+
+
+def has_dynamic_obstacles(env_cls: type) -> bool:
+    """Whether the env class has dynamic obstacles (walkers or cars), read from its default
+    config without building it: the envs with dynamic obstacles take
+    ``config["detection_range"]`` (late detection, :mod:`raltper_gym.envs.observation`)."""
+    defaults = getattr(env_cls, "default_config", None)
+    return callable(defaults) and "detection_range" in defaults()
+
+
+def _check_dynamic(env: Any) -> None:
+    """``ValueError`` naming the envs that have them, for an env without dynamic obstacles:
+    its plans hold no chance constraints, so there is nothing to calibrate."""
+    if has_dynamic_obstacles(type(env.unwrapped)):
+        return
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    ids: list[str] = []
+    for env_id, spec in sorted(gym.registry.items()):
+        if env_id.startswith("Raltper"):
+            entry = spec.entry_point
+            cls = load_env_creator(entry) if isinstance(entry, str) else entry
+            if isinstance(cls, type) and has_dynamic_obstacles(cls):
+                ids.append(env_id)
+    name = env.spec.id if env.spec is not None else type(env.unwrapped).__name__
+    raise ValueError(
+        f"{name} has no dynamic obstacles, so its plans hold no chance constraints to "
+        f"calibrate; choose an env with walkers or cars: {', '.join(ids)}"
+    )
 
 
 def calibrate(
@@ -277,14 +331,17 @@ def calibrate(
     """Measure the realised risk of every (α, tracker, bound) on seeds ``seed …``.
 
     Every bad input raises ``ValueError`` before the first episode (the env and a policy of
-    each combination are built on a probe env first). ``out`` receives
+    each combination are built on a probe env first): among them an env without dynamic
+    obstacles (nothing to calibrate) and a ``policy_config`` that sets ``alpha``,
+    ``tracker`` or ``risk_bound`` (calibrate sets them per combination: give them in
+    ``alphas``, ``trackers``, ``risk_bounds``). ``out`` receives
     ``calibration_episodes.csv``-like rows in ``calibration.json`` and ``reliability.png``.
     """
     t0 = time.perf_counter()
-    budget = risk_budget
-    if budget is None and policy_config is not None:
-        budget = policy_config.get("risk_budget")
-    _check(alphas, trackers, risk_bounds, episodes, budget)
+    _check_policy_config(policy_config, risk_budget)
+    if risk_budget is None and policy_config is not None:
+        risk_budget = policy_config.get("risk_budget")  # the results are then against it
+    _check(alphas, trackers, risk_bounds, episodes, risk_budget)
     seed = check_seed(seed)
     n_workers = check_workers(workers)
     backend = backend or ("process" if n_workers > 1 else "serial")
@@ -294,6 +351,7 @@ def calibrate(
     combos = list(itertools.product([float(a) for a in alphas], trackers, risk_bounds))
     probe = make_env(env_id, env_config)
     try:
+        _check_dynamic(probe)
         for a, t, b in combos:
             task = CalibrationTask(
                 env_id, seeds[0], a, t, b, env_config, policy_config, risk_budget

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import operator
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,7 +50,14 @@ from raltper_eval.rollout import (
 )
 from raltper_eval.summary import ordered, summarize, sweep_summary
 
-__all__ = ["EvaluationResult", "check_policy_name", "evaluate", "label", "parse_alphas"]
+__all__ = [
+    "EvaluationResult",
+    "check_budget_alphas",
+    "check_policy_name",
+    "evaluate",
+    "label",
+    "parse_alphas",
+]
 
 #: the first seeds whose rows keep their trajectories for the plots (with the plot seed); the
 #: others keep their per-step timings only, so a large sweep's rows stay small in memory
@@ -208,7 +216,24 @@ def _env_name(env: gym.Env) -> str:
     return str(env.spec.id) if env.spec is not None else type(env.unwrapped).__name__
 
 
-def _check_alphas(alpha_values: Sequence[float], policies: Sequence[str]) -> list[float]:
+def check_budget_alphas(alphas: Sequence[float], budget: float | None, fix: str) -> None:
+    """``ValueError`` ending in ``fix`` when a risk budget β meets several α values: the
+    planner then plans under β split over steps and obstacles and does not use α
+    (``RaltperConfig.risk_budget``), so every α would run the same cell under another label
+    (:func:`evaluate`'s α sweep and :func:`~raltper_eval.calibrate.calibrate` alike)."""
+    distinct = len(set(alphas))
+    if budget is not None and distinct > 1:
+        raise ValueError(
+            f"a risk budget (β = {budget}) plans under β split over steps and obstacles and "
+            f"ignores α, so the {distinct} α values would run identical cells: {fix}"
+        )
+
+
+def _check_alphas(
+    alpha_values: Sequence[float],
+    policies: Sequence[str],
+    policy_config: Mapping[str, Any] | None = None,
+) -> list[float]:
     alphas = [float(a) for a in alpha_values]
     for a in alphas:
         if not 0.0 < a < 1.0:
@@ -220,7 +245,48 @@ def _check_alphas(alpha_values: Sequence[float], policies: Sequence[str]) -> lis
             "--alpha sweeps the risk-aware MPC policies; add --policy raltper "
             "--policy raltper-halfspace (or disk)"
         )
+    # the swept policies (RISK_POLICIES, all MPC policies) all take --policy-config's β
+    budget = (policy_config or {}).get("risk_budget")
+    check_budget_alphas(
+        alphas, budget, "give one --alpha, or drop risk_budget from --policy-config to sweep α"
+    )
     return sorted(alphas)
+
+
+def _check_count(value: Any, flag: str) -> int:
+    """``value`` as an int >= 1: ``TypeError`` unless an integer (not a bool: ``True`` is not
+    a count), ``ValueError`` below 1; the message names ``flag``."""
+    try:
+        n = operator.index(value)  # ints and numpy integers, not floats or strings
+    except TypeError:
+        n = None
+    if n is None or isinstance(value, bool):
+        raise TypeError(f"{flag} must be an integer, got {value!r}")
+    if n < 1:
+        raise ValueError(f"{flag} must be >= 1, got {n}")
+    return n
+
+
+def _check_policies(policies: Any) -> list[str]:
+    """The policy names of ``policies``: a list (any iterable but a mapping) of names, or one
+    name as a bare string; ``TypeError`` for anything else, e.g. a policy object (every
+    episode builds a fresh policy from its name)."""
+    if isinstance(policies, str):
+        return [policies]  # one name, not its characters
+    if isinstance(policies, (Mapping, bytes)) or not isinstance(policies, Iterable):
+        raise TypeError(
+            "policies must be a list of policy names, e.g. ['raltper', 'nominal'], got "
+            f"{type(policies).__name__}"
+        )
+    names = list(policies)
+    for p in names:
+        if not isinstance(p, str):
+            raise TypeError(
+                "policies must be a list of policy names (str), e.g. ['raltper', "
+                f"'ppo:model.zip'], got a {type(p).__name__} among them: evaluate builds a "
+                "fresh policy from its name for every episode, so it takes names, not objects"
+            )
+    return names
 
 
 def _runs(
@@ -298,8 +364,10 @@ def evaluate(
 
     Args:
         env_id: registered environment id.
-        policies: policy names (:data:`planners.POLICY_NAMES`, ``ppo:PATH``, ``sac:PATH``).
-        episodes: seeds per policy.
+        policies: a list of policy names (:data:`planners.POLICY_NAMES`, ``ppo:PATH``,
+            ``sac:PATH``); a bare string is one name. Not policy objects (``TypeError``):
+            every episode builds a fresh policy from its name.
+        episodes: seeds per policy (an int >= 1).
         seed: the first seed.
         workers: processes for ``process`` / CPUs of a local Ray (default: the cores).
         backend: ``serial``, ``process`` or ``ray``; default ``process`` when there are
@@ -310,6 +378,8 @@ def evaluate(
         alpha_values: an α sweep: the risk-aware MPC policies among ``policies`` (``raltper``,
             ``raltper-halfspace``, ``disk``) run at each α (labels ``raltper@alpha=0.05``);
             the others run once. Adds ``sweep.csv``, ``sweep.json`` and ``sweep_*.png``.
+            Several α with ``policy_config["risk_budget"]`` raise ``ValueError``: the
+            planner then plans under β and ignores α (identical cells).
         env_config: the env's ``config=`` for every episode.
         policy_config: :class:`~planners.RaltperConfig` fields (plain values) for the MPC
             policies; the others ignore it. ``policy_kwargs`` is its former name.
@@ -332,15 +402,16 @@ def evaluate(
     ``summary.json`` summarizes them (with ``"interrupted": true``); ``resume`` continues it.
     """
     t0 = time.perf_counter()
-    policies = list(policies)
+    policies = _check_policies(policies)
     if not policies:
         raise ValueError("give at least one policy, e.g. --policy raltper")
     dup = sorted({p for p in policies if policies.count(p) > 1})
     if dup:
         raise ValueError(f"policy {dup[0]!r} is given twice; give each policy once")
-    if int(episodes) < 1:
-        raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    episodes = _check_count(episodes, "--episodes")
     seed = check_seed(seed)
+    if workers is not None:
+        workers = _check_count(workers, "--workers")
     if policy_kwargs is not None:
         policy_config = {**(policy_kwargs or {}), **(policy_config or {})}
     if policy_config is not None and not isinstance(policy_config, Mapping):
@@ -351,7 +422,7 @@ def evaluate(
     elif realtime not in (None, False):
         model = ComputeModel.parse(realtime)  # type: ignore[arg-type]
     n_workers = check_workers(workers)
-    alphas = _check_alphas(alpha_values, policies) if alpha_values else None
+    alphas = _check_alphas(alpha_values, policies, policy_config) if alpha_values else None
     seeds = list(range(int(seed), int(seed) + int(episodes)))
     plot_seed = seeds[0] if plot_seed is None else int(plot_seed)
     if plot_seed not in seeds:
