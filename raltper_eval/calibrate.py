@@ -38,6 +38,7 @@ from raltper_eval.evaluate import check_budget_alphas
 from raltper_eval.executors import BACKENDS, check_seed, check_workers, run_tasks
 from raltper_eval.records import jsonable, write_json
 from raltper_eval.rollout import build_policy, make_env, one_line
+from raltper_eval.worlds import true_centres
 from raltper_gym.geometry import Disk, Ellipse, Polygon, distance
 from raltper_gym.metrics import clopper_pearson
 
@@ -107,7 +108,7 @@ def calibration_episode(task: CalibrationTask) -> dict[str, Any]:
             diag = policy.last_info[0]
             plans.append(diag if diag.get("decision") == "plan" else None)
             obs, _, terminated, truncated, info = env.step(action)
-            truth.append(np.asarray(info["true_obstacles"], dtype=float).reshape(-1, 2))
+            truth.append(true_centres(info))
             row["collision"] = row["collision"] or bool(info["collision"])
             if terminated or truncated:
                 break

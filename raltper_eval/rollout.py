@@ -32,7 +32,7 @@ import raltper_gym  # noqa: F401  (registers the env ids)
 from planners import make_policy
 from planners.registry import MPC_POLICIES as _MPC_POLICIES
 from raltper_eval.realtime import ComputeModel, latency_steps
-from raltper_eval.worlds import WorldHash
+from raltper_eval.worlds import WorldHash, true_centres
 from raltper_gym.metrics import episode_metrics
 
 __all__ = [
@@ -416,7 +416,7 @@ def run_episode(
         "compute_ms": np.asarray(compute_ms, dtype=np.float32),
     }
     if keep_trajectory:
-        obstacles = [np.asarray(i.get("true_obstacles", np.zeros((0, 2))), float) for i in infos]
+        obstacles = [true_centres(i) for i in infos]
         row["trajectory"] = {
             "poses": np.array(poses, dtype=float) if poses else np.zeros((0, 3)),
             "time": np.array([float(i.get("time", (k + 1) * dt)) for k, i in enumerate(infos)]),

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["WORLD_STEPS", "WorldHash"]
+__all__ = ["WORLD_STEPS", "WorldHash", "true_centres"]
 
 #: steps of the obstacle stream (after the reset) that identify an episode's world
 WORLD_STEPS = 20
@@ -45,6 +45,13 @@ def _canonical(x: Any, out: list[bytes]) -> None:
         out.append(repr(x).encode())
 
 
+def true_centres(info: Mapping[str, Any]) -> np.ndarray:
+    """The true obstacle centres of a step's ``info``, ``(n, 2)``: ``true_obstacles`` without
+    its non-finite rows (the walker envs' slots past the episode's walkers are inf)."""
+    true = np.asarray(info.get("true_obstacles", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
+    return true[np.all(np.isfinite(true), axis=1)]
+
+
 class WorldHash:
     """The id of an episode's world: its scenario and the first :data:`WORLD_STEPS` steps of
     its obstacle stream (true centres ``info["true_obstacles"]`` and the measured, masked
@@ -62,7 +69,7 @@ class WorldHash:
             return
         self._steps += 1
         parts: list[bytes] = []
-        _canonical(np.asarray(info.get("true_obstacles", np.zeros((0, 2))), float), parts)
+        _canonical(true_centres(info), parts)
         if isinstance(obs, Mapping) and "obstacles" in obs:
             meas = np.asarray(obs["obstacles"], dtype=float)
             mask = np.asarray(obs.get("obstacles_mask", np.ones(len(meas))), bool)

@@ -232,6 +232,17 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         """The ego footprint at the current pose (world frame)."""
         return self._footprint.transformed(self._state[:3])
 
+    def _slots(self, true: np.ndarray) -> np.ndarray:
+        """``info["true_obstacles"]``: the true centres in ``max_obstacles`` rows, inf past the
+        episode's walkers (no walker there: infinitely far), so that every episode's info has
+        one shape (Gymnasium's vector envs merge info arrays by shape, and the walker count may
+        be drawn per seed); inf, not NaN, so that equal infos compare equal (Gymnasium's
+        ``check_env``)."""
+        out = np.full((self.max_obstacles, 2), np.inf)
+        n = min(self.max_obstacles, true.shape[0])
+        out[:n] = true[:n]
+        return out
+
     def pedestrian_positions(self) -> np.ndarray:
         """True pedestrian centres now, ``(n, 2)`` (m). For plotting and tests, not policies."""
         if self._world is None or self._world.n == 0:
@@ -275,7 +286,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             "cost": 1.0 if (collision or offroad) else 0.0,
             "clearance": float(clearance),
             "distance_to_goal": goal_dist,
-            "true_obstacles": true,
+            "true_obstacles": self._slots(true),
             "time": self._k * self.dt,
         }
 

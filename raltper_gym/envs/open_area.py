@@ -79,7 +79,7 @@ class OpenAreaEnv(OpenAreaBaseEnv):
 
     ``is_success``, ``collision``, ``offroad``, ``cost``, ``clearance`` (m, exact distance
     from the footprint to the nearest obstacle), ``distance_to_goal``, ``time``,
-    ``true_obstacles``, ``reward_terms``.
+    ``true_obstacles`` (``(1, 2)``, inf: no walker), ``reward_terms``.
 
     ## Arguments
 

@@ -108,7 +108,8 @@ class OpenAreaDynamicEnv(OpenAreaBaseEnv):
     ``is_success``, ``collision``, ``offroad``, ``cost`` (1.0 on a step with a collision or
     leaving the area), ``clearance`` (m, exact distance from the footprint to the nearest
     static obstacle or walker), ``distance_to_goal`` (m), ``true_obstacles`` (true walker
-    centres, never masked), ``time`` (s), ``reward_terms``.
+    centres, ``(3, 2)``: inf rows past the episode's walkers; never masked), ``time`` (s),
+    ``reward_terms``.
 
     ## Arguments
 

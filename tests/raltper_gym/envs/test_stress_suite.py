@@ -332,3 +332,26 @@ def test_dynamic_rays_see_the_observed_pedestrians(env_id: str) -> None:
         assert np.all(do[RANGES] <= so[RANGES] + 1e-6)
         closer |= bool(np.any(do[RANGES] < so[RANGES] - 1e-3))
     assert closer
+
+
+@pytest.mark.parametrize("env_id", ["RaltperLaneCrowd-v0", "RaltperOpenAreaDynamic-v0"])
+def test_vector_envs_with_different_walker_counts(env_id: str) -> None:
+    """``info["true_obstacles"]`` has ``max_obstacles`` rows, inf past the episode's walkers:
+    Gymnasium's vector envs merge info arrays by shape, and crashed ("could not broadcast")
+    when two sub-envs drew different walker counts."""
+    counts = {}
+    for seed in range(12):
+        _, info = gym.make(env_id).reset(seed=seed)
+        true = info["true_obstacles"]
+        assert true.shape == (3, 2)
+        counts[seed] = int(np.all(np.isfinite(true), axis=1).sum())
+        assert np.all(np.isposinf(true[counts[seed] :]))  # the walkers first, then the padding
+    seeds = [*[s for s in counts if counts[s] != counts[0]][:1], 0]
+    assert len(seeds) == 2, counts  # two worlds with different counts
+    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="sync")
+    _, info = venv.reset(seed=seeds)
+    assert info["true_obstacles"].shape == (2, 3, 2)
+    for _ in range(3):
+        _, _, _, _, info = venv.step(np.zeros((2, 2), dtype=np.float32))
+    finite = np.all(np.isfinite(info["true_obstacles"]), axis=2).sum(axis=1)
+    assert finite.tolist() == [counts[s] for s in seeds]
