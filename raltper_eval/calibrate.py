@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from raltper_eval.evaluate import check_budget_alphas
-from raltper_eval.executors import BACKENDS, check_seed, check_workers, run_tasks
+from raltper_eval.executors import BACKENDS, check_count, check_seed, check_workers, run_tasks
 from raltper_eval.records import jsonable, write_json
 from raltper_eval.rollout import build_policy, make_env, one_line
 from raltper_eval.worlds import true_centres
@@ -249,8 +249,7 @@ def _check(
     for b in bounds:
         if b not in ("ellipse", "halfspace"):
             raise ValueError(f"unknown risk bound {b!r}; choose from ellipse, halfspace")
-    if int(episodes) < 1:
-        raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    check_count(episodes, "--episodes")
 
 
 #: the RaltperConfig fields calibrate sets per combination, and the flag that sweeps each

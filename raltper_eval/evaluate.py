@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import datetime
-import operator
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -31,6 +30,7 @@ import numpy as np
 from raltper_eval import records
 from raltper_eval.executors import (
     BACKENDS,
+    check_count,
     check_seed,
     check_workers,
     connect_ray,
@@ -245,26 +245,17 @@ def _check_alphas(
             "--alpha sweeps the risk-aware MPC policies; add --policy raltper "
             "--policy raltper-halfspace (or disk)"
         )
+    if (policy_config or {}).get("alpha") is not None:
+        raise ValueError(
+            "--policy-config sets 'alpha', which --alpha sets for each cell of the sweep (it "
+            "would be replaced): give the values with --alpha only"
+        )
     # the swept policies (RISK_POLICIES, all MPC policies) all take --policy-config's β
     budget = (policy_config or {}).get("risk_budget")
     check_budget_alphas(
         alphas, budget, "give one --alpha, or drop risk_budget from --policy-config to sweep α"
     )
     return sorted(alphas)
-
-
-def _check_count(value: Any, flag: str) -> int:
-    """``value`` as an int >= 1: ``TypeError`` unless an integer (not a bool: ``True`` is not
-    a count), ``ValueError`` below 1; the message names ``flag``."""
-    try:
-        n = operator.index(value)  # ints and numpy integers, not floats or strings
-    except TypeError:
-        n = None
-    if n is None or isinstance(value, bool):
-        raise TypeError(f"{flag} must be an integer, got {value!r}")
-    if n < 1:
-        raise ValueError(f"{flag} must be >= 1, got {n}")
-    return n
 
 
 def _check_policies(policies: Any) -> list[str]:
@@ -408,10 +399,9 @@ def evaluate(
     dup = sorted({p for p in policies if policies.count(p) > 1})
     if dup:
         raise ValueError(f"policy {dup[0]!r} is given twice; give each policy once")
-    episodes = _check_count(episodes, "--episodes")
+    episodes = check_count(episodes, "--episodes")
     seed = check_seed(seed)
-    if workers is not None:
-        workers = _check_count(workers, "--workers")
+    n_workers = check_workers(workers)
     if policy_kwargs is not None:
         policy_config = {**(policy_kwargs or {}), **(policy_config or {})}
     if policy_config is not None and not isinstance(policy_config, Mapping):
@@ -421,7 +411,6 @@ def evaluate(
         model = ComputeModel("measured")
     elif realtime not in (None, False):
         model = ComputeModel.parse(realtime)  # type: ignore[arg-type]
-    n_workers = check_workers(workers)
     alphas = _check_alphas(alpha_values, policies, policy_config) if alpha_values else None
     seeds = list(range(int(seed), int(seed) + int(episodes)))
     plot_seed = seeds[0] if plot_seed is None else int(plot_seed)

@@ -42,13 +42,25 @@ BACKENDS = ("serial", "process", "ray")
 IN_FLIGHT_PER_WORKER = 2
 
 
+def check_count(value: Any, flag: str) -> int:
+    """``value`` as an int >= 1: ``TypeError`` unless an integer (not a bool: ``True`` is not
+    a count), ``ValueError`` below 1; the message names ``flag``."""
+    try:
+        n = operator.index(value)  # ints and numpy integers, not floats or strings
+    except TypeError:
+        n = None
+    if n is None or isinstance(value, bool):
+        raise TypeError(f"{flag} must be an integer, got {value!r}")
+    if n < 1:
+        raise ValueError(f"{flag} must be >= 1, got {n}")
+    return n
+
+
 def check_workers(workers: int | None) -> int:
-    """``workers``, or the number of cores when ``None``; ``ValueError`` below 1."""
+    """``workers`` (:func:`check_count`), or the number of cores when ``None``."""
     if workers is None:
         return max(1, os.cpu_count() or 1)
-    if int(workers) < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
-    return int(workers)
+    return check_count(workers, "--workers")
 
 
 def check_seed(seed: int) -> int:

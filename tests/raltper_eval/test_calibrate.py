@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -157,3 +158,20 @@ def test_an_env_without_dynamic_obstacles_is_refused(
     assert not (tmp_path / "out").exists()
     with pytest.raises(ValueError, match="RaltperOpenArea-v0 has no dynamic obstacles"):
         calibrate("RaltperOpenArea-v0", [0.1], 1)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "message"),
+    [
+        ({"episodes": 2.5}, TypeError, "--episodes must be an integer, got 2.5"),
+        ({"episodes": True}, TypeError, "--episodes must be an integer, got True"),
+        ({"episodes": 0}, ValueError, "--episodes must be >= 1, got 0"),
+        ({"episodes": 1, "workers": 1.5}, TypeError, "--workers must be an integer, got 1.5"),
+    ],
+)
+def test_episodes_and_workers_are_integers(
+    kwargs: dict[str, Any], error: type[Exception], message: str
+) -> None:
+    # calibrate() used to run int(2.5) = 2 episodes, silently
+    with pytest.raises(error, match=re.escape(message)):
+        calibrate("RaltperLane-v0", [0.1], **kwargs)

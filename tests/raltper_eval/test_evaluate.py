@@ -308,6 +308,18 @@ def test_an_alpha_sweep_under_a_risk_budget_is_refused(
         )  # fmt: skip
 
 
+def test_an_alpha_sweep_with_alpha_in_the_policy_config_is_refused(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The sweep used to replace the config's α with each swept value, silently."""
+    monkeypatch.setattr(rollout, "run_episode", _no_episode)
+    with pytest.raises(ValueError, match=r"--policy-config sets 'alpha'.*with --alpha only"):
+        evaluate(
+            LANE, ["raltper"], episodes=1, alpha_values=[0.01, 0.3],
+            policy_config={"alpha": 0.2}, **QUIET,
+        )  # fmt: skip
+
+
 def test_policies_episodes_and_workers_are_type_checked(monkeypatch: pytest.MonkeyPatch) -> None:
     """``policies`` is a list of names (a bare string is one name, not its characters);
     ``episodes`` and ``workers`` are integers (not floats, not bools), named in the message."""
