@@ -51,8 +51,19 @@ __all__ = [
 EPISODES, SUMMARY, MANIFEST = "episodes.csv", "summary.json", "manifest.json"
 #: manifest keys that define the results: a resumed run must agree on every one
 RESULT_KEYS = ("env", "env_config", "policies", "seeds", "alpha_values", "realtime", "versions")
-#: files (and patterns) this harness writes; ``overwrite`` removes these and nothing else
-OUTPUT_PATTERNS = (EPISODES, SUMMARY, MANIFEST, "sweep.csv", "sweep.json", "*.png", ".*.tmp")
+#: the plots :func:`raltper_eval.plots.save_plots` writes into a run's folder
+PLOT_FILES = (
+    "trajectories.png",
+    "clearance.png",
+    "time_to_goal.png",
+    "solve_ms.png",
+    "sweep_collision.png",
+    "sweep_time.png",
+    "sweep_tradeoff.png",
+)
+#: the files this harness writes into a run's folder; ``overwrite`` removes these (and their
+#: left-over ``.NAME.*.tmp`` partial writes) and nothing else
+OUTPUT_FILES = (EPISODES, SUMMARY, MANIFEST, "sweep.csv", "sweep.json", *PLOT_FILES)
 #: packages whose versions define results
 VERSIONED = ("raltper_gym", "numpy", "scipy", "casadi", "gymnasium", "stable_baselines3", "torch")
 
@@ -292,8 +303,9 @@ def prepare_out(
     Refuses (``ValueError``, one line) a folder that is not writable, a non-empty folder
     without ``resume`` or ``overwrite``, both flags at once, and a ``resume`` whose
     manifest differs in a :data:`RESULT_KEYS` key. ``resume`` of an empty or missing folder
-    starts a new run. ``overwrite`` removes this harness's files (:data:`OUTPUT_PATTERNS`)
-    and nothing else. Writes the new ``manifest.json``.
+    starts a new run. ``overwrite`` removes this harness's files (:data:`OUTPUT_FILES`)
+    and nothing else, and is refused in a folder that holds files but no ``manifest.json``
+    (not a run of this harness). Writes the new ``manifest.json``.
     """
     if resume and overwrite:
         raise ValueError("give --resume or --overwrite, not both")
@@ -306,10 +318,15 @@ def prepare_out(
             f"--out {out} is not empty; add --resume to continue that run, --overwrite to "
             "replace it, or choose a new folder"
         )
+    if busy and overwrite and not (out / MANIFEST).is_file():
+        raise ValueError(
+            f"--out {out} holds files but no manifest.json, so it is not a run of this harness "
+            "and --overwrite will not clear it; choose a new or empty folder"
+        )
     _check_writable(out)
     if busy and overwrite:
-        for pattern in OUTPUT_PATTERNS:
-            for path in out.glob(pattern):
+        for name in OUTPUT_FILES:
+            for path in [out / name, *out.glob(f".{name}.*.tmp")]:
                 if path.is_file():
                     path.unlink()
     elif busy and resume:

@@ -278,3 +278,16 @@ def test_demo_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         assert (tmp_path / env_id / "trajectories.png").exists()
     assert (tmp_path / "RaltperLane-v0" / "raltper_lane.gif").stat().st_size > 10_000
     assert main(["demo", "--out", str(tmp_path), "--episodes", "1"]) == 0  # replaces its output
+
+
+def test_overwrite_of_a_folder_that_is_not_a_run_is_one_line_and_deletes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_episode: None
+) -> None:
+    (tmp_path / "my_figure.png").write_bytes(b"mine")
+    (tmp_path / "summary.json").write_text('{"mine": 1}')
+    argv = ["evaluate", "--env", LANE, "--policy", "random", "--episodes", "1", "--backend"]
+    argv += ["serial", "--out", str(tmp_path), "--overwrite"]
+    assert main(argv) == 2
+    _one_line_error(capsys, "no manifest.json", "not a run of this harness")
+    assert (tmp_path / "my_figure.png").read_bytes() == b"mine"
+    assert (tmp_path / "summary.json").read_text() == '{"mine": 1}'

@@ -76,3 +76,38 @@ def test_resume_of_a_finished_run_runs_nothing_and_keeps_the_rows(
     assert again.resumed == 2
     assert [r["wall_s"] for r in again.rows] == pytest.approx([r["wall_s"] for r in first.rows])
     assert again.summary["notes"]  # says the per-step times were not pooled
+
+
+def test_overwrite_refuses_a_folder_that_is_not_a_run_and_deletes_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    mine = {"my_figure.png": "png", "summary.json": '{"mine": 1}', "data.csv": "a,b"}
+    for name, text in mine.items():
+        (tmp_path / name).write_text(text)
+    monkeypatch.setattr(rollout, "run_episode", lambda *a, **k: pytest.fail("an episode ran"))
+    with pytest.raises(ValueError, match=r"no manifest\.json") as err:
+        evaluate(LANE, ["random"], episodes=1, out=tmp_path, overwrite=True, **SHORT)
+    assert len(str(err.value).splitlines()) == 1
+    assert {p.name: p.read_text() for p in tmp_path.iterdir()} == mine
+
+
+def test_overwrite_of_a_run_removes_only_the_files_the_harness_writes(tmp_path: Path) -> None:
+    evaluate(LANE, ["random"], episodes=1, out=tmp_path, **SHORT)
+    (tmp_path / "trajectories.png").write_bytes(b"old plot")  # one the harness writes
+    (tmp_path / "my_figure.png").write_bytes(b"mine")  # one it does not
+    (tmp_path / ".summary.json.abc.tmp").write_text("a partial write")
+    evaluate(LANE, ["astar"], episodes=1, out=tmp_path, overwrite=True, **SHORT)
+    assert [r["policy"] for r in read_episodes(tmp_path / "episodes.csv")] == ["astar"]
+    assert (tmp_path / "my_figure.png").read_bytes() == b"mine"
+    assert not (tmp_path / "trajectories.png").exists()  # plots=False: the old one is gone
+    assert not (tmp_path / ".summary.json.abc.tmp").exists()
+
+
+def test_every_plot_the_harness_writes_is_one_overwrite_removes() -> None:
+    import re
+
+    import raltper_eval.plots as plots
+    from raltper_eval.records import PLOT_FILES
+
+    written = set(re.findall(r'"([a-z_]+\.png)"', Path(plots.__file__).read_text()))
+    assert written and written == set(PLOT_FILES)
