@@ -111,3 +111,17 @@ def test_every_plot_the_harness_writes_is_one_overwrite_removes() -> None:
 
     written = set(re.findall(r'"([a-z_]+\.png)"', Path(plots.__file__).read_text()))
     assert written and written == set(PLOT_FILES)
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077], ids=["022", "077"])
+def test_the_run_files_get_the_mode_of_the_umask(tmp_path: Path, umask: int) -> None:
+    import os
+    import stat
+
+    old = os.umask(umask)
+    try:
+        evaluate(LANE, ["random"], episodes=1, out=tmp_path, **SHORT)
+    finally:
+        os.umask(old)
+    for name in ("episodes.csv", "summary.json", "manifest.json"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o666 & ~umask, name
