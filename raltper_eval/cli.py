@@ -191,6 +191,11 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--eval-episodes", type=int, default=100, help="evaluation seeds (from 1000)")
     tr.add_argument("--tensorboard", default=None, help="tensorboard log folder")
     tr.add_argument("--threads", type=int, default=1, help="torch threads")
+    tr.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a model already at --out (its .zip, .json, .png and .monitor/ logs)",
+    )
     tr.add_argument("--no-progress", action="store_true", help="no progress display")
 
     be = sub.add_parser("bench", help="env and planner speed benchmarks", formatter_class=fmt)
@@ -242,6 +247,16 @@ def _check_out_file(path: Path) -> None:
         os.unlink(probe)
     except OSError as err:
         raise UsageError(f"--out {path}: cannot write in {folder} ({err.strerror or err})") from err
+
+
+def _model_files(model: Path) -> list[Path]:
+    """The files ``raltper train`` writes for ``model`` (``.zip``) that exist already: the
+    model, its ``.json`` record, its ``.png`` learning curve and its Monitor logs."""
+    found = [p for p in (model.with_suffix(s) for s in (".zip", ".json", ".png")) if p.exists()]
+    logs = model.with_suffix(".monitor")
+    if logs.is_dir() and any(logs.glob("*.monitor.csv")):
+        found.append(logs)
+    return found
 
 
 def env_descriptions() -> dict[str, str]:
@@ -395,6 +410,13 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
     eval_configs = [_json_arg(c, "--eval-env-config") or {} for c in args.eval_env_config or ()]
     out = Path(args.out)
     _check_out_file(out.with_suffix(".zip"))
+    existing = _model_files(out.with_suffix(".zip"))
+    if existing and not args.overwrite:
+        names = ", ".join(p.name for p in existing)
+        raise UsageError(
+            f"--out {out} holds a trained model already ({names}); add --overwrite to replace "
+            "it, or choose a new path"
+        )
     try:
         from raltper_eval.agents import eval_seeds, train_and_record
     except ImportError as err:

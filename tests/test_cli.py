@@ -291,3 +291,38 @@ def test_overwrite_of_a_folder_that_is_not_a_run_is_one_line_and_deletes_nothing
     _one_line_error(capsys, "no manifest.json", "not a run of this harness")
     assert (tmp_path / "my_figure.png").read_bytes() == b"mine"
     assert (tmp_path / "summary.json").read_text() == '{"mine": 1}'
+
+
+TRAIN = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "10", "--no-progress"]
+
+
+@pytest.mark.parametrize("existing", ["model.zip", "model.json", "model.png"])
+def test_train_refuses_an_existing_model_without_overwrite(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    existing: str,
+) -> None:
+    import types
+
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    (tmp_path / existing).write_bytes(b"an earlier model")
+    argv = [*TRAIN, "--eval-episodes", "1", "--out", str(tmp_path / "model.zip")]
+    assert main(argv) == 2
+    _one_line_error(capsys, "holds a trained model already", existing, "--overwrite", cmd="train")
+    assert (tmp_path / existing).read_bytes() == b"an earlier model"
+
+    calls: list[Path] = []
+
+    def trained(algo: str, env_id: str, timesteps: int, seed: int, out: Path, **kw: Any) -> Any:
+        calls.append(out)
+        path = out.with_suffix(".zip")
+        return types.SimpleNamespace(
+            record={}, model_path=path, record_path=path.with_suffix(".json"), curve_path=None
+        )
+
+    monkeypatch.setattr(agents, "train_and_record", trained)
+    assert main([*argv, "--overwrite"]) == 0
+    assert calls == [tmp_path / "model.zip"]
