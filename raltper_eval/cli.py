@@ -418,9 +418,14 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
             "it, or choose a new path"
         )
     try:
+        from planners.rl.training import check_hyperparameters
         from raltper_eval.agents import eval_seeds, train_and_record
     except ImportError as err:
         raise UsageError(str(err)) from err
+    try:
+        check_hyperparameters(args.algo, hyperparams)
+    except (TypeError, ValueError) as err:
+        raise UsageError(f"--hyperparams: {err}") from err
     from raltper_eval.progress import Progress
 
     seeds = eval_seeds(args.eval_episodes)

@@ -326,3 +326,26 @@ def test_train_refuses_an_existing_model_without_overwrite(
     monkeypatch.setattr(agents, "train_and_record", trained)
     assert main([*argv, "--overwrite"]) == 0
     assert calls == [tmp_path / "model.zip"]
+
+
+@pytest.mark.parametrize(
+    ("hyperparams", "fragment"),
+    [
+        ('{"bogus": 1}', "unknown ppo hyperparameter 'bogus'"),
+        ('{"learning_rate": "fast"}', "'learning_rate' must be a finite number"),
+    ],
+)
+def test_train_refuses_bad_hyperparams_before_building_anything(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    hyperparams: str,
+    fragment: str,
+) -> None:
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = [*TRAIN, "--hyperparams", hyperparams, "--out", str(tmp_path / "model.zip")]
+    assert main(argv) == 2
+    _one_line_error(capsys, "--hyperparams:", fragment, cmd="train")
+    assert not list(tmp_path.iterdir())  # no model.monitor/

@@ -14,10 +14,14 @@ continue its own random stream; evaluations use other seeds (``raltper_eval.agen
 from __future__ import annotations
 
 import copy
+import inspect
 import json
+import math
 import platform
 import sys
 import time
+import types
+import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +37,7 @@ __all__ = [
     "MONITOR_KEYWORDS",
     "POLICIES",
     "TrainResult",
+    "check_hyperparameters",
     "env_configs",
     "make_training_env",
     "monitor_dir",
@@ -160,6 +165,120 @@ def make_training_env(
     return DummyVecEnv(fns)  # type: ignore[arg-type]
 
 
+#: ``__init__`` arguments :func:`train` sets itself, and the option that sets each
+_SET_BY_TRAIN = {
+    "policy": "the policy argument (--policy)",
+    "env": "the env id (--env)",
+    "seed": "the seed argument (--seed)",
+    "tensorboard_log": "the tensorboard argument (--tensorboard)",
+    "verbose": "train",
+    "_init_setup_model": "train",
+}
+
+
+def _init_parameters(cls: type) -> dict[str, inspect.Parameter]:
+    """The keyword arguments ``cls(...)`` takes: its ``__init__``'s, and, while an
+    ``__init__`` passes ``**kwargs`` on, its base classes'."""
+    params: dict[str, inspect.Parameter] = {}
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        try:  # string annotations (``from __future__ import annotations``) evaluated
+            sig = inspect.signature(init, eval_str=True)
+        except Exception:  # one that cannot be evaluated: those stay strings (not checked)
+            sig = inspect.signature(init)
+        for name, p in sig.parameters.items():
+            if name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+                params.setdefault(name, p)
+        if not any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+            break
+    return params
+
+
+def _arms(annotation: Any) -> list[Any]:
+    origin = typing.get_origin(annotation)
+    if origin is typing.Union or origin is types.UnionType:
+        return [arm for a in typing.get_args(annotation) for arm in _arms(a)]
+    return [annotation]
+
+
+def _fits(value: Any, arm: Any) -> bool | None:
+    """Whether ``value`` (from JSON) fits one arm of an annotation; ``None``: cannot tell."""
+    if arm is inspect.Parameter.empty or arm is Any or isinstance(arm, str | typing.ForwardRef):
+        return None
+    if arm is None or arm is type(None):
+        return value is None
+    if arm is bool:
+        return isinstance(value, bool)
+    if arm is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if arm is float:
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        return number and math.isfinite(value)
+    if arm is str:
+        return isinstance(value, str)
+    origin = typing.get_origin(arm) or arm
+    if origin in (dict, Mapping):
+        return isinstance(value, Mapping)
+    if origin is tuple:
+        items = typing.get_args(arm)
+        if not isinstance(value, list | tuple) or (items and len(value) != len(items)):
+            return False
+        return all(_fits(v, a) is not False for v, a in zip(value, items, strict=False))
+    if isinstance(origin, type):
+        return isinstance(value, origin)  # callables (schedules), classes: not from JSON
+    return None
+
+
+_WORDS = {bool: "true or false", int: "an integer", float: "a finite number", str: "a string"}
+
+
+def _expected(annotation: Any) -> str:
+    words = []
+    for arm in _arms(annotation):
+        origin = typing.get_origin(arm) or arm
+        if arm is None or arm is type(None):
+            words.append("null")
+        elif arm in _WORDS:
+            words.append(_WORDS[arm])
+        elif origin in (dict, Mapping):
+            words.append("a JSON object")
+        elif origin is tuple:
+            inner = ", ".join(_WORDS.get(a, "a value") for a in typing.get_args(arm))
+            words.append(f"a list [{inner}]")
+    return " or ".join(dict.fromkeys(words)) or "a value SB3 builds in Python (not JSON)"
+
+
+def check_hyperparameters(algo: str, hyperparameters: Mapping[str, Any] | None) -> None:
+    """Refuse, before anything is built, hyperparameters that ``algo``'s class would refuse:
+    ``ValueError`` for a key its ``__init__`` does not take (or one :func:`train` sets
+    itself), ``TypeError`` for a value that does not fit the argument's annotation (numbers
+    where SB3 takes numbers or schedules, integers where it takes integers, ...; a schedule
+    or a class cannot come from JSON). ``policy_kwargs`` must be a mapping; what is inside
+    it is the policy's to check."""
+    if not hyperparameters:
+        return
+    if not isinstance(hyperparameters, Mapping):
+        raise TypeError(f"hyperparameters must be a mapping, got {type(hyperparameters).__name__}")
+    params = _init_parameters(algo_class(algo))
+    for key, value in hyperparameters.items():
+        if key in _SET_BY_TRAIN:
+            raise ValueError(f"hyperparameter {key!r} is set by {_SET_BY_TRAIN[key]}, not here")
+        if key not in params:
+            valid = ", ".join(sorted(k for k in params if k not in _SET_BY_TRAIN))
+            raise ValueError(f"unknown {algo} hyperparameter {key!r}; valid keys are: {valid}")
+        annotation = params[key].annotation
+        if key == "policy_kwargs":
+            annotation = dict
+        fits = [_fits(value, arm) for arm in _arms(annotation)]
+        if fits and all(f is False for f in fits):
+            raise TypeError(
+                f"hyperparameter {key!r} must be {_expected(annotation)}, got {value!r} "
+                f"({type(value).__name__})"
+            )
+
+
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for name in ("raltper_gym", "stable_baselines3", "torch", "gymnasium", "numpy", "casadi"):
@@ -201,8 +320,9 @@ def train(
     (``.zip``), ``out.json`` (the record) and the Monitor logs (:func:`monitor_dir`).
 
     ``hyperparameters`` override :data:`DEFAULT_HYPERPARAMETERS` key by key
-    (``policy_kwargs`` too). The record holds the exact command, seed, timesteps, wall time,
-    package versions, the policy, ``n_envs``, the hyperparameters and the env config.
+    (``policy_kwargs`` too), checked first (:func:`check_hyperparameters`). The record holds
+    the exact command, seed, timesteps, wall time, package versions, the policy, ``n_envs``,
+    the hyperparameters and the env config.
     (``raltper train`` adds the metrics of deterministic rollouts with
     ``raltper_eval.agents``; the planners do not depend on the evaluation.)
     """
@@ -212,6 +332,7 @@ def train(
         raise ValueError(f"algo must be one of {', '.join(RL_ALGOS)}, got {algo!r}")
     cfgs = env_configs(env_config)
     cls = algo_class(algo)
+    check_hyperparameters(algo, hyperparameters)  # before an env or a log folder is made
     import torch
 
     torch.set_num_threads(int(torch_threads))

@@ -94,3 +94,36 @@ def test_bad_arguments_name_the_fix(tmp_path: Path) -> None:
         train("ppo", LANE, 0, 0, tmp_path / "x.zip")
     with pytest.raises(ValueError, match="policy must be one of"):
         make_training_env(LANE, None, policy="CnnPolicy")
+
+
+@pytest.mark.parametrize(
+    ("algo", "hyperparameters", "error", "fragment"),
+    [
+        ("ppo", {"bogus": 1}, ValueError, "unknown ppo hyperparameter 'bogus'"),
+        ("ppo", {"learning_rate": "fast"}, TypeError, "'learning_rate' must be a finite number"),
+        ("ppo", {"n_steps": 2.5}, TypeError, "'n_steps' must be an integer"),
+        ("ppo", {"seed": 3}, ValueError, "'seed' is set by the seed argument"),
+        ("ppo", {"policy_kwargs": 3}, TypeError, "'policy_kwargs' must be a JSON object"),
+        ("ppo-lag", {"cost_limit": "low"}, TypeError, "'cost_limit' must be a finite number"),
+        ("sac", {"train_freq": "often"}, TypeError, "'train_freq' must be an integer or a list"),
+    ],
+)
+def test_bad_hyperparameters_are_refused_before_any_env_or_log_folder(
+    tmp_path: Path, algo: str, hyperparameters: dict, error: type, fragment: str
+) -> None:
+    from planners.rl.training import check_hyperparameters
+
+    with pytest.raises(error, match=fragment):
+        check_hyperparameters(algo, hyperparameters)
+    with pytest.raises(error, match=fragment):
+        train(algo, LANE, 10, 0, tmp_path / "x.zip", hyperparameters=hyperparameters)
+    assert not list(tmp_path.iterdir())  # no x.monitor/ left behind
+
+
+def test_the_default_and_json_shaped_hyperparameters_pass_the_check() -> None:
+    from planners.rl.training import DEFAULT_HYPERPARAMETERS, check_hyperparameters
+
+    for algo, hyperparameters in DEFAULT_HYPERPARAMETERS.items():
+        check_hyperparameters(algo, hyperparameters)
+    check_hyperparameters("sac", {"train_freq": [4, "step"], "ent_coef": "auto_0.1"})
+    check_hyperparameters("ppo", {"learning_rate": 1, "target_kl": None, "device": "cpu"})
