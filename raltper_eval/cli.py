@@ -214,6 +214,31 @@ def _check_env_id(env_id: str) -> None:
         raise UsageError(f"unknown env id {env_id!r}; known ids: {known}")
 
 
+def _check_env_config(env_id: str, config: Any, flag: str) -> None:
+    """Type-check ``config`` (one env config, or a list of them) against ``env_id``'s defaults
+    now, with the rules ``gym.make`` applies (:func:`raltper_gym.config.merge_config`): a
+    wrongly typed value (``{"dt": "0.1"}``, ``null``, a nested ``"ranges": "x"``) becomes a
+    one-line ``UsageError`` naming ``flag``, before any work. Only this check's errors are
+    converted; a ``TypeError`` raised later is a bug and keeps its traceback."""
+    if config is None:
+        return
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    from raltper_gym.config import merge_config
+
+    entry = gym.registry[env_id].entry_point
+    creator: Any = load_env_creator(entry) if isinstance(entry, str) else entry
+    if not hasattr(creator, "default_config"):
+        return  # not a raltper_gym env class: gym.make checks its own config
+    optional = creator.optional_config_types() if hasattr(creator, "optional_config_types") else {}
+    for cfg in config if isinstance(config, list) else [config]:
+        try:
+            merge_config(creator.default_config(), cfg, optional=optional)
+        except (TypeError, ValueError) as err:
+            raise UsageError(f"{flag}: {err}") from err
+
+
 def _json_arg(text: str | None, flag: str) -> dict[str, Any] | None:
     """``--flag JSON`` or ``--flag @file``: a JSON object, or a one-line ``UsageError``."""
     if text is None:
@@ -313,6 +338,7 @@ def _envs(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _check_env_id(args.env)
     env_config = _json_arg(args.env_config, "--env-config")
+    _check_env_config(args.env, env_config, "--env-config")
     policy_config = _json_arg(args.policy_config, "--policy-config")
     if args.compute_model is not None and not args.realtime:
         raise UsageError("--compute-model needs --realtime")
@@ -408,6 +434,9 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
     env_config = _json_config(args.env_config, "--env-config")
     hyperparams = _json_arg(args.hyperparams, "--hyperparams")
     eval_configs = [_json_arg(c, "--eval-env-config") or {} for c in args.eval_env_config or ()]
+    _check_env_config(args.env, env_config, "--env-config")
+    for cfg in eval_configs:
+        _check_env_config(args.env, cfg, "--eval-env-config")
     out = Path(args.out)
     _check_out_file(out.with_suffix(".zip"))
     existing = _model_files(out.with_suffix(".zip"))
@@ -522,6 +551,8 @@ def _calibrate(args: argparse.Namespace) -> int:
         k: [v.strip() for v in str(getattr(args, k)).split(",") if v.strip()]
         for k in ("tracker", "risk_bound")
     }
+    env_config = _json_arg(args.env_config, "--env-config")
+    _check_env_config(args.env, env_config, "--env-config")
     if args.out is not None:
         out = Path(args.out)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
@@ -535,7 +566,7 @@ def _calibrate(args: argparse.Namespace) -> int:
             trackers=listed["tracker"],
             risk_bounds=listed["risk_bound"],
             risk_budget=args.risk_budget,
-            env_config=_json_arg(args.env_config, "--env-config"),
+            env_config=env_config,
             policy_config=_json_arg(args.policy_config, "--policy-config"),
             workers=args.workers,
             backend=args.backend,

@@ -349,3 +349,49 @@ def test_train_refuses_bad_hyperparams_before_building_anything(
     assert main(argv) == 2
     _one_line_error(capsys, "--hyperparams:", fragment, cmd="train")
     assert not list(tmp_path.iterdir())  # no model.monitor/
+
+
+@pytest.mark.parametrize(
+    ("config", "fragment"),
+    [
+        ('{"dt": "0.1"}', "config['dt'] must be a number"),
+        ('{"dt": null}', "config['dt'] must be a number"),
+        ('{"dt": true}', "config['dt'] must be a number"),
+        ('{"observation": {"ranges": "x"}}', "config['observation']['ranges'] must be an integer"),
+    ],
+)
+@pytest.mark.parametrize("cmd", ["evaluate", "calibrate", "train"])
+def test_a_wrongly_typed_env_config_is_one_line_before_any_work(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    no_episode: None,
+    cmd: str,
+    config: str,
+    fragment: str,
+) -> None:
+    import raltper_eval.agents as agents
+    import raltper_eval.calibrate as calibrate
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    monkeypatch.setattr(calibrate, "calibrate", lambda *a, **k: pytest.fail("calibrated"))
+    extra = {
+        "evaluate": ["--policy", "random", "--episodes", "1", "--out", str(tmp_path / "o")],
+        "calibrate": ["--alpha", "0.1", "--episodes", "1", "--out", str(tmp_path / "o")],
+        "train": ["--algo", "ppo", "--timesteps", "10", "--out", str(tmp_path / "m.zip")],
+    }[cmd]
+    argv = [cmd, "--env", LANE, *extra, "--env-config", config, "--no-progress"]
+    assert main(argv) == 2
+    _one_line_error(capsys, "--env-config:", fragment, cmd=cmd)
+    assert not list(tmp_path.iterdir())  # no folder, no model.monitor/
+
+
+def test_a_wrongly_typed_eval_env_config_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = [*TRAIN, "--out", str(tmp_path / "m.zip"), "--eval-env-config", '{"dt": "x"}']
+    assert main(argv) == 2
+    _one_line_error(capsys, "--eval-env-config:", "config['dt'] must be a number", cmd="train")
