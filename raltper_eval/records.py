@@ -274,9 +274,21 @@ def read_manifest(out: Path) -> dict[str, Any] | None:
         raise ValueError(f"cannot read {path} ({err}); use a new --out or --overwrite") from err
 
 
-def _short(value: Any) -> str:
-    text = json.dumps(jsonable(value), sort_keys=True)
-    return text if len(text) <= 60 else text[:57] + "..."
+def _shorts(a: Any, b: Any, width: int = 60, before: int = 20) -> tuple[str, str]:
+    """``a`` and ``b`` as JSON, each cut to about ``width`` characters around the first
+    character where the two differ (``...`` where text is left out), so that the part that
+    differs is the part shown."""
+    ta, tb = (json.dumps(jsonable(v), sort_keys=True) for v in (a, b))
+    if len(ta) <= width and len(tb) <= width:
+        return ta, tb
+    first = next((i for i, (x, y) in enumerate(zip(ta, tb, strict=False)) if x != y), None)
+    start = max(0, (min(len(ta), len(tb)) if first is None else first) - before)
+
+    def cut(text: str) -> str:
+        part = text[start : start + width]
+        return ("..." if start else "") + part + ("..." if start + width < len(text) else "")
+
+    return cut(ta), cut(tb)
 
 
 def check_manifest(old: Mapping[str, Any], new: Mapping[str, Any], out: Path) -> None:
@@ -284,9 +296,10 @@ def check_manifest(old: Mapping[str, Any], new: Mapping[str, Any], out: Path) ->
     for key in RESULT_KEYS:
         a, b = jsonable(old.get(key)), jsonable(new.get(key))
         if a != b:
+            was, now = _shorts(a, b)
             raise ValueError(
-                f"cannot resume {out}: its manifest.json differs in {key!r} (was {_short(a)}, "
-                f"now {_short(b)}); rerun with the same settings, or use a new --out or --overwrite"
+                f"cannot resume {out}: its manifest.json differs in {key!r} (was {was}, "
+                f"now {now}); rerun with the same settings, or use a new --out or --overwrite"
             )
 
 

@@ -125,3 +125,20 @@ def test_the_run_files_get_the_mode_of_the_umask(tmp_path: Path, umask: int) -> 
         os.umask(old)
     for name in ("episodes.csv", "summary.json", "manifest.json"):
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o666 & ~umask, name
+
+
+def test_the_resume_refusal_shows_where_two_long_values_differ(tmp_path: Path) -> None:
+    from raltper_eval.records import check_manifest
+
+    def policies(sha: str) -> list[dict[str, Any]]:
+        label = "ppo:/tmp/" + "a-long-folder-name/" * 4 + "swap.zip"
+        return [{"config": None, "label": label, "model_sha256": sha, "name": "ppo"}]
+
+    old = {"policies": policies("0" * 60 + "beef")}
+    new = {"policies": policies("0" * 60 + "cafe")}
+    with pytest.raises(ValueError, match="differs in 'policies'") as err:
+        check_manifest(old, new, tmp_path)
+    text = str(err.value)
+    assert len(text.splitlines()) == 1
+    was, now = text.split("(was ", 1)[1].split(", now ", 1)
+    assert "beef" in was and "cafe" in now and "cafe" not in was
