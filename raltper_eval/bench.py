@@ -78,7 +78,9 @@ def run_bench(
     """
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
+        from raltper_eval.records import check_out_folder
+
+        check_out_folder(out_dir)  # a file or an unwritable path: one line, before any run
     results = []
     for name in names:
         main, why = _load_main(BENCHMARK_DIR / f"{name}.py", name)

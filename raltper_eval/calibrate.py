@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from raltper_eval.executors import BACKENDS, check_seed, check_workers, run_tasks
-from raltper_eval.records import jsonable, write_json
+from raltper_eval.records import check_out_folder, jsonable, write_json
 from raltper_eval.rollout import build_policy, make_env, one_line
 from raltper_gym.geometry import Disk, Ellipse, Polygon, distance
 from raltper_gym.metrics import clopper_pearson
@@ -303,7 +303,7 @@ def calibrate(
         probe.close()
     out_dir = None if out is None else Path(out)
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
+        check_out_folder(out_dir)
     tasks = [
         CalibrationTask(env_id, s, a, t, b, env_config, policy_config, risk_budget)
         for s in seeds

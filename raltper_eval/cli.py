@@ -496,6 +496,9 @@ def _demo(args: argparse.Namespace) -> int:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
     import time
 
+    from raltper_eval.records import check_out_folder
+
+    check_out_folder(Path(args.out))  # a file or an unwritable path: one line, before any run
     from raltper_eval.demo import run_demo
     from raltper_eval.progress import Progress
     from raltper_eval.tables import console, print_summary
@@ -524,6 +527,10 @@ def _demo(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from raltper_eval.bench import BENCHMARKS, run_bench
     from raltper_eval.progress import Progress
+    from raltper_eval.records import check_out_folder
+
+    if args.out is not None:
+        check_out_folder(Path(args.out))  # before the first benchmark runs
 
     with Progress("bench", len(BENCHMARKS)) as bar:
 
@@ -554,9 +561,15 @@ def _calibrate(args: argparse.Namespace) -> int:
     env_config = _json_arg(args.env_config, "--env-config")
     _check_env_config(args.env, env_config, "--env-config")
     if args.out is not None:
+        from raltper_eval.records import check_out_folder
+
         out = Path(args.out)
-        if out.exists() and (not out.is_dir() or any(out.iterdir())):
-            raise UsageError(f"--out {out} is not an empty folder; choose a new one")
+        if out.is_dir() and any(out.iterdir()):
+            raise UsageError(
+                f"--out {out} is not empty (calibrate neither resumes nor overwrites); "
+                "choose a new folder"
+            )
+        check_out_folder(out)  # a file, or a folder that cannot be made: one line
     with Progress(f"calibrate {args.env}", 0, enabled=not args.no_progress) as bar:
         result = calibrate(
             args.env,

@@ -38,6 +38,7 @@ __all__ = [
     "SUMMARY",
     "CsvRows",
     "check_manifest",
+    "check_out_folder",
     "jsonable",
     "prepare_out",
     "read_episodes",
@@ -313,7 +314,17 @@ def _check_writable(out: Path) -> None:
         os.unlink(probe)
     except OSError as err:
         why = err.strerror or type(err).__name__
-        raise ValueError(f"--out {out} is not a writable folder ({why})") from err
+        raise ValueError(
+            f"--out {out} is not a writable folder ({why}); choose a folder you can write to"
+        ) from err
+
+
+def check_out_folder(out: Path) -> None:
+    """Make ``out`` a folder that takes files (created if missing); ``ValueError`` (one line,
+    naming the fix) when it is a file or cannot be created or written."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder; choose a folder path")
+    _check_writable(out)
 
 
 def prepare_out(
@@ -331,7 +342,7 @@ def prepare_out(
     if resume and overwrite:
         raise ValueError("give --resume or --overwrite, not both")
     if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file, not a folder")
+        check_out_folder(out)  # raises: a file
     busy = out.is_dir() and any(out.iterdir())
     kept: list[dict[str, Any]] = []
     if busy and not (resume or overwrite):
@@ -344,7 +355,7 @@ def prepare_out(
             f"--out {out} holds files but no manifest.json, so it is not a run of this harness "
             "and --overwrite will not clear it; choose a new or empty folder"
         )
-    _check_writable(out)
+    check_out_folder(out)
     if busy and overwrite:
         for name in OUTPUT_FILES:
             for path in [out / name, *out.glob(f".{name}.*.tmp")]:

@@ -395,3 +395,40 @@ def test_a_wrongly_typed_eval_env_config_is_one_line(
     argv = [*TRAIN, "--out", str(tmp_path / "m.zip"), "--eval-env-config", '{"dt": "x"}']
     assert main(argv) == 2
     _one_line_error(capsys, "--eval-env-config:", "config['dt'] must be a number", cmd="train")
+
+
+@pytest.mark.parametrize("cmd", ["bench", "calibrate", "evaluate", "demo"])
+@pytest.mark.parametrize(
+    ("where", "fragments"),
+    [
+        ("afile", ("is a file, not a folder", "choose a folder")),
+        ("afile/sub", ("is not a writable folder (Not a directory)", "choose a folder")),
+    ],
+)
+def test_a_bad_out_folder_says_what_is_wrong_in_every_command(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    no_episode: None,
+    cmd: str,
+    where: str,
+    fragments: tuple[str, ...],
+) -> None:
+    import raltper_eval.calibrate as calibrate
+    import raltper_eval.demo as demo
+
+    monkeypatch.setattr(bench, "run_bench", lambda *a, **k: pytest.fail("benchmarks ran"))
+    monkeypatch.setattr(calibrate, "calibrate", lambda *a, **k: pytest.fail("calibrated"))
+    monkeypatch.setattr(demo, "run_demo", lambda *a, **k: pytest.fail("demo ran"))
+    (tmp_path / "afile").write_text("mine")
+    out = str(tmp_path / where)
+    argv = {
+        "bench": ["bench"],
+        "calibrate": ["calibrate", "--env", LANE, "--alpha", "0.1", "--no-progress"],
+        "evaluate": ["evaluate", "--env", LANE, "--policy", "random", "--no-progress"],
+        "demo": ["demo", "--episodes", "1"],
+    }[cmd]
+    assert main([*argv, "--out", out]) == 2
+    err = _one_line_error(capsys, f"--out {out} ", *fragments, cmd=cmd)
+    assert "Errno" not in err and "not an empty folder" not in err
+    assert (tmp_path / "afile").read_text() == "mine"
