@@ -191,6 +191,11 @@ def _parser() -> argparse.ArgumentParser:
     tr.add_argument("--eval-episodes", type=int, default=100, help="evaluation seeds (from 1000)")
     tr.add_argument("--tensorboard", default=None, help="tensorboard log folder")
     tr.add_argument("--threads", type=int, default=1, help="torch threads")
+    tr.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a model already at --out (its .zip, .json, .png and .monitor/ logs)",
+    )
     tr.add_argument("--no-progress", action="store_true", help="no progress display")
 
     be = sub.add_parser("bench", help="env and planner speed benchmarks", formatter_class=fmt)
@@ -207,6 +212,31 @@ def _check_env_id(env_id: str) -> None:
     if env_id not in gym.registry:
         known = ", ".join(sorted(i for i in gym.registry if i.startswith("Raltper")))
         raise UsageError(f"unknown env id {env_id!r}; known ids: {known}")
+
+
+def _check_env_config(env_id: str, config: Any, flag: str) -> None:
+    """Type-check ``config`` (one env config, or a list of them) against ``env_id``'s defaults
+    now, with the rules ``gym.make`` applies (:func:`raltper_gym.config.merge_config`): a
+    wrongly typed value (``{"dt": "0.1"}``, ``null``, a nested ``"ranges": "x"``) becomes a
+    one-line ``UsageError`` naming ``flag``, before any work. Only this check's errors are
+    converted; a ``TypeError`` raised later is a bug and keeps its traceback."""
+    if config is None:
+        return
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    from raltper_gym.config import merge_config
+
+    entry = gym.registry[env_id].entry_point
+    creator: Any = load_env_creator(entry) if isinstance(entry, str) else entry
+    if not hasattr(creator, "default_config"):
+        return  # not a raltper_gym env class: gym.make checks its own config
+    optional = creator.optional_config_types() if hasattr(creator, "optional_config_types") else {}
+    for cfg in config if isinstance(config, list) else [config]:
+        try:
+            merge_config(creator.default_config(), cfg, optional=optional)
+        except (TypeError, ValueError) as err:
+            raise UsageError(f"{flag}: {err}") from err
 
 
 def _json_arg(text: str | None, flag: str) -> dict[str, Any] | None:
@@ -242,6 +272,16 @@ def _check_out_file(path: Path) -> None:
         os.unlink(probe)
     except OSError as err:
         raise UsageError(f"--out {path}: cannot write in {folder} ({err.strerror or err})") from err
+
+
+def _model_files(model: Path) -> list[Path]:
+    """The files ``raltper train`` writes for ``model`` (``.zip``) that exist already: the
+    model, its ``.json`` record, its ``.png`` learning curve and its Monitor logs."""
+    found = [p for p in (model.with_suffix(s) for s in (".zip", ".json", ".png")) if p.exists()]
+    logs = model.with_suffix(".monitor")
+    if logs.is_dir() and any(logs.glob("*.monitor.csv")):
+        found.append(logs)
+    return found
 
 
 def env_descriptions() -> dict[str, str]:
@@ -298,6 +338,7 @@ def _envs(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _check_env_id(args.env)
     env_config = _json_arg(args.env_config, "--env-config")
+    _check_env_config(args.env, env_config, "--env-config")
     policy_config = _json_arg(args.policy_config, "--policy-config")
     if args.compute_model is not None and not args.realtime:
         raise UsageError("--compute-model needs --realtime")
@@ -393,12 +434,27 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
     env_config = _json_config(args.env_config, "--env-config")
     hyperparams = _json_arg(args.hyperparams, "--hyperparams")
     eval_configs = [_json_arg(c, "--eval-env-config") or {} for c in args.eval_env_config or ()]
+    _check_env_config(args.env, env_config, "--env-config")
+    for cfg in eval_configs:
+        _check_env_config(args.env, cfg, "--eval-env-config")
     out = Path(args.out)
     _check_out_file(out.with_suffix(".zip"))
+    existing = _model_files(out.with_suffix(".zip"))
+    if existing and not args.overwrite:
+        names = ", ".join(p.name for p in existing)
+        raise UsageError(
+            f"--out {out} holds a trained model already ({names}); add --overwrite to replace "
+            "it, or choose a new path"
+        )
     try:
+        from planners.rl.training import check_hyperparameters
         from raltper_eval.agents import eval_seeds, train_and_record
     except ImportError as err:
         raise UsageError(str(err)) from err
+    try:
+        check_hyperparameters(args.algo, hyperparams)
+    except (TypeError, ValueError) as err:
+        raise UsageError(f"--hyperparams: {err}") from err
     from raltper_eval.progress import Progress
 
     seeds = eval_seeds(args.eval_episodes)
@@ -440,6 +496,9 @@ def _demo(args: argparse.Namespace) -> int:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
     import time
 
+    from raltper_eval.records import check_out_folder
+
+    check_out_folder(Path(args.out))  # a file or an unwritable path: one line, before any run
     from raltper_eval.demo import run_demo
     from raltper_eval.progress import Progress
     from raltper_eval.tables import console, print_summary
@@ -468,6 +527,10 @@ def _demo(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from raltper_eval.bench import BENCHMARKS, run_bench
     from raltper_eval.progress import Progress
+    from raltper_eval.records import check_out_folder
+
+    if args.out is not None:
+        check_out_folder(Path(args.out))  # before the first benchmark runs
 
     with Progress("bench", len(BENCHMARKS)) as bar:
 
@@ -495,10 +558,18 @@ def _calibrate(args: argparse.Namespace) -> int:
         k: [v.strip() for v in str(getattr(args, k)).split(",") if v.strip()]
         for k in ("tracker", "risk_bound")
     }
+    env_config = _json_arg(args.env_config, "--env-config")
+    _check_env_config(args.env, env_config, "--env-config")
     if args.out is not None:
+        from raltper_eval.records import check_out_folder
+
         out = Path(args.out)
-        if out.exists() and (not out.is_dir() or any(out.iterdir())):
-            raise UsageError(f"--out {out} is not an empty folder; choose a new one")
+        if out.is_dir() and any(out.iterdir()):
+            raise UsageError(
+                f"--out {out} is not empty (calibrate neither resumes nor overwrites); "
+                "choose a new folder"
+            )
+        check_out_folder(out)  # a file, or a folder that cannot be made: one line
     with Progress(f"calibrate {args.env}", 0, enabled=not args.no_progress) as bar:
         result = calibrate(
             args.env,
@@ -508,7 +579,7 @@ def _calibrate(args: argparse.Namespace) -> int:
             trackers=listed["tracker"],
             risk_bounds=listed["risk_bound"],
             risk_budget=args.risk_budget,
-            env_config=_json_arg(args.env_config, "--env-config"),
+            env_config=env_config,
             policy_config=_json_arg(args.policy_config, "--policy-config"),
             workers=args.workers,
             backend=args.backend,

@@ -38,6 +38,7 @@ __all__ = [
     "SUMMARY",
     "CsvRows",
     "check_manifest",
+    "check_out_folder",
     "jsonable",
     "prepare_out",
     "read_episodes",
@@ -51,8 +52,19 @@ __all__ = [
 EPISODES, SUMMARY, MANIFEST = "episodes.csv", "summary.json", "manifest.json"
 #: manifest keys that define the results: a resumed run must agree on every one
 RESULT_KEYS = ("env", "env_config", "policies", "seeds", "alpha_values", "realtime", "versions")
-#: files (and patterns) this harness writes; ``overwrite`` removes these and nothing else
-OUTPUT_PATTERNS = (EPISODES, SUMMARY, MANIFEST, "sweep.csv", "sweep.json", "*.png", ".*.tmp")
+#: the plots :func:`raltper_eval.plots.save_plots` writes into a run's folder
+PLOT_FILES = (
+    "trajectories.png",
+    "clearance.png",
+    "time_to_goal.png",
+    "solve_ms.png",
+    "sweep_collision.png",
+    "sweep_time.png",
+    "sweep_tradeoff.png",
+)
+#: the files this harness writes into a run's folder; ``overwrite`` removes these (and their
+#: left-over ``.NAME.*.tmp`` partial writes) and nothing else
+OUTPUT_FILES = (EPISODES, SUMMARY, MANIFEST, "sweep.csv", "sweep.json", *PLOT_FILES)
 #: packages whose versions define results
 VERSIONED = ("raltper_gym", "numpy", "scipy", "casadi", "gymnasium", "stable_baselines3", "torch")
 
@@ -78,11 +90,19 @@ def jsonable(x: Any) -> Any:
     return x
 
 
+def _default_mode() -> int:
+    """The mode ``open(path, "w")`` gives a new file: ``0o666`` less the umask."""
+    umask = os.umask(0)  # reading the umask means setting it; put it straight back
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
 def _atomic_write(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", newline="") as f:
             f.write(text)
+        os.chmod(tmp, _default_mode())  # mkstemp makes 0600; a results file is shared
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -255,9 +275,21 @@ def read_manifest(out: Path) -> dict[str, Any] | None:
         raise ValueError(f"cannot read {path} ({err}); use a new --out or --overwrite") from err
 
 
-def _short(value: Any) -> str:
-    text = json.dumps(jsonable(value), sort_keys=True)
-    return text if len(text) <= 60 else text[:57] + "..."
+def _shorts(a: Any, b: Any, width: int = 60, before: int = 20) -> tuple[str, str]:
+    """``a`` and ``b`` as JSON, each cut to about ``width`` characters around the first
+    character where the two differ (``...`` where text is left out), so that the part that
+    differs is the part shown."""
+    ta, tb = (json.dumps(jsonable(v), sort_keys=True) for v in (a, b))
+    if len(ta) <= width and len(tb) <= width:
+        return ta, tb
+    first = next((i for i, (x, y) in enumerate(zip(ta, tb, strict=False)) if x != y), None)
+    start = max(0, (min(len(ta), len(tb)) if first is None else first) - before)
+
+    def cut(text: str) -> str:
+        part = text[start : start + width]
+        return ("..." if start else "") + part + ("..." if start + width < len(text) else "")
+
+    return cut(ta), cut(tb)
 
 
 def check_manifest(old: Mapping[str, Any], new: Mapping[str, Any], out: Path) -> None:
@@ -265,9 +297,10 @@ def check_manifest(old: Mapping[str, Any], new: Mapping[str, Any], out: Path) ->
     for key in RESULT_KEYS:
         a, b = jsonable(old.get(key)), jsonable(new.get(key))
         if a != b:
+            was, now = _shorts(a, b)
             raise ValueError(
-                f"cannot resume {out}: its manifest.json differs in {key!r} (was {_short(a)}, "
-                f"now {_short(b)}); rerun with the same settings, or use a new --out or --overwrite"
+                f"cannot resume {out}: its manifest.json differs in {key!r} (was {was}, "
+                f"now {now}); rerun with the same settings, or use a new --out or --overwrite"
             )
 
 
@@ -281,7 +314,17 @@ def _check_writable(out: Path) -> None:
         os.unlink(probe)
     except OSError as err:
         why = err.strerror or type(err).__name__
-        raise ValueError(f"--out {out} is not a writable folder ({why})") from err
+        raise ValueError(
+            f"--out {out} is not a writable folder ({why}); choose a folder you can write to"
+        ) from err
+
+
+def check_out_folder(out: Path) -> None:
+    """Make ``out`` a folder that takes files (created if missing); ``ValueError`` (one line,
+    naming the fix) when it is a file or cannot be created or written."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder; choose a folder path")
+    _check_writable(out)
 
 
 def prepare_out(
@@ -292,13 +335,14 @@ def prepare_out(
     Refuses (``ValueError``, one line) a folder that is not writable, a non-empty folder
     without ``resume`` or ``overwrite``, both flags at once, and a ``resume`` whose
     manifest differs in a :data:`RESULT_KEYS` key. ``resume`` of an empty or missing folder
-    starts a new run. ``overwrite`` removes this harness's files (:data:`OUTPUT_PATTERNS`)
-    and nothing else. Writes the new ``manifest.json``.
+    starts a new run. ``overwrite`` removes this harness's files (:data:`OUTPUT_FILES`)
+    and nothing else, and is refused in a folder that holds files but no ``manifest.json``
+    (not a run of this harness). Writes the new ``manifest.json``.
     """
     if resume and overwrite:
         raise ValueError("give --resume or --overwrite, not both")
     if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file, not a folder")
+        check_out_folder(out)  # raises: a file
     busy = out.is_dir() and any(out.iterdir())
     kept: list[dict[str, Any]] = []
     if busy and not (resume or overwrite):
@@ -306,10 +350,15 @@ def prepare_out(
             f"--out {out} is not empty; add --resume to continue that run, --overwrite to "
             "replace it, or choose a new folder"
         )
-    _check_writable(out)
+    if busy and overwrite and not (out / MANIFEST).is_file():
+        raise ValueError(
+            f"--out {out} holds files but no manifest.json, so it is not a run of this harness "
+            "and --overwrite will not clear it; choose a new or empty folder"
+        )
+    check_out_folder(out)
     if busy and overwrite:
-        for pattern in OUTPUT_PATTERNS:
-            for path in out.glob(pattern):
+        for name in OUTPUT_FILES:
+            for path in [out / name, *out.glob(f".{name}.*.tmp")]:
                 if path.is_file():
                     path.unlink()
     elif busy and resume:

@@ -278,3 +278,157 @@ def test_demo_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         assert (tmp_path / env_id / "trajectories.png").exists()
     assert (tmp_path / "RaltperLane-v0" / "raltper_lane.gif").stat().st_size > 10_000
     assert main(["demo", "--out", str(tmp_path), "--episodes", "1"]) == 0  # replaces its output
+
+
+def test_overwrite_of_a_folder_that_is_not_a_run_is_one_line_and_deletes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_episode: None
+) -> None:
+    (tmp_path / "my_figure.png").write_bytes(b"mine")
+    (tmp_path / "summary.json").write_text('{"mine": 1}')
+    argv = ["evaluate", "--env", LANE, "--policy", "random", "--episodes", "1", "--backend"]
+    argv += ["serial", "--out", str(tmp_path), "--overwrite"]
+    assert main(argv) == 2
+    _one_line_error(capsys, "no manifest.json", "not a run of this harness")
+    assert (tmp_path / "my_figure.png").read_bytes() == b"mine"
+    assert (tmp_path / "summary.json").read_text() == '{"mine": 1}'
+
+
+TRAIN = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "10", "--no-progress"]
+
+
+@pytest.mark.parametrize("existing", ["model.zip", "model.json", "model.png"])
+def test_train_refuses_an_existing_model_without_overwrite(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    existing: str,
+) -> None:
+    import types
+
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    (tmp_path / existing).write_bytes(b"an earlier model")
+    argv = [*TRAIN, "--eval-episodes", "1", "--out", str(tmp_path / "model.zip")]
+    assert main(argv) == 2
+    _one_line_error(capsys, "holds a trained model already", existing, "--overwrite", cmd="train")
+    assert (tmp_path / existing).read_bytes() == b"an earlier model"
+
+    calls: list[Path] = []
+
+    def trained(algo: str, env_id: str, timesteps: int, seed: int, out: Path, **kw: Any) -> Any:
+        calls.append(out)
+        path = out.with_suffix(".zip")
+        return types.SimpleNamespace(
+            record={}, model_path=path, record_path=path.with_suffix(".json"), curve_path=None
+        )
+
+    monkeypatch.setattr(agents, "train_and_record", trained)
+    assert main([*argv, "--overwrite"]) == 0
+    assert calls == [tmp_path / "model.zip"]
+
+
+@pytest.mark.parametrize(
+    ("hyperparams", "fragment"),
+    [
+        ('{"bogus": 1}', "unknown ppo hyperparameter 'bogus'"),
+        ('{"learning_rate": "fast"}', "'learning_rate' must be a finite number"),
+    ],
+)
+def test_train_refuses_bad_hyperparams_before_building_anything(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    hyperparams: str,
+    fragment: str,
+) -> None:
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = [*TRAIN, "--hyperparams", hyperparams, "--out", str(tmp_path / "model.zip")]
+    assert main(argv) == 2
+    _one_line_error(capsys, "--hyperparams:", fragment, cmd="train")
+    assert not list(tmp_path.iterdir())  # no model.monitor/
+
+
+@pytest.mark.parametrize(
+    ("config", "fragment"),
+    [
+        ('{"dt": "0.1"}', "config['dt'] must be a number"),
+        ('{"dt": null}', "config['dt'] must be a number"),
+        ('{"dt": true}', "config['dt'] must be a number"),
+        ('{"observation": {"ranges": "x"}}', "config['observation']['ranges'] must be an integer"),
+    ],
+)
+@pytest.mark.parametrize("cmd", ["evaluate", "calibrate", "train"])
+def test_a_wrongly_typed_env_config_is_one_line_before_any_work(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    no_episode: None,
+    cmd: str,
+    config: str,
+    fragment: str,
+) -> None:
+    import raltper_eval.agents as agents
+    import raltper_eval.calibrate as calibrate
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    monkeypatch.setattr(calibrate, "calibrate", lambda *a, **k: pytest.fail("calibrated"))
+    extra = {
+        "evaluate": ["--policy", "random", "--episodes", "1", "--out", str(tmp_path / "o")],
+        "calibrate": ["--alpha", "0.1", "--episodes", "1", "--out", str(tmp_path / "o")],
+        "train": ["--algo", "ppo", "--timesteps", "10", "--out", str(tmp_path / "m.zip")],
+    }[cmd]
+    argv = [cmd, "--env", LANE, *extra, "--env-config", config, "--no-progress"]
+    assert main(argv) == 2
+    _one_line_error(capsys, "--env-config:", fragment, cmd=cmd)
+    assert not list(tmp_path.iterdir())  # no folder, no model.monitor/
+
+
+def test_a_wrongly_typed_eval_env_config_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = [*TRAIN, "--out", str(tmp_path / "m.zip"), "--eval-env-config", '{"dt": "x"}']
+    assert main(argv) == 2
+    _one_line_error(capsys, "--eval-env-config:", "config['dt'] must be a number", cmd="train")
+
+
+@pytest.mark.parametrize("cmd", ["bench", "calibrate", "evaluate", "demo"])
+@pytest.mark.parametrize(
+    ("where", "fragments"),
+    [
+        ("afile", ("is a file, not a folder", "choose a folder")),
+        ("afile/sub", ("is not a writable folder (Not a directory)", "choose a folder")),
+    ],
+)
+def test_a_bad_out_folder_says_what_is_wrong_in_every_command(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    no_episode: None,
+    cmd: str,
+    where: str,
+    fragments: tuple[str, ...],
+) -> None:
+    import raltper_eval.calibrate as calibrate
+    import raltper_eval.demo as demo
+
+    monkeypatch.setattr(bench, "run_bench", lambda *a, **k: pytest.fail("benchmarks ran"))
+    monkeypatch.setattr(calibrate, "calibrate", lambda *a, **k: pytest.fail("calibrated"))
+    monkeypatch.setattr(demo, "run_demo", lambda *a, **k: pytest.fail("demo ran"))
+    (tmp_path / "afile").write_text("mine")
+    out = str(tmp_path / where)
+    argv = {
+        "bench": ["bench"],
+        "calibrate": ["calibrate", "--env", LANE, "--alpha", "0.1", "--no-progress"],
+        "evaluate": ["evaluate", "--env", LANE, "--policy", "random", "--no-progress"],
+        "demo": ["demo", "--episodes", "1"],
+    }[cmd]
+    assert main([*argv, "--out", out]) == 2
+    err = _one_line_error(capsys, f"--out {out} ", *fragments, cmd=cmd)
+    assert "Errno" not in err and "not an empty folder" not in err
+    assert (tmp_path / "afile").read_text() == "mine"

@@ -76,3 +76,69 @@ def test_resume_of_a_finished_run_runs_nothing_and_keeps_the_rows(
     assert again.resumed == 2
     assert [r["wall_s"] for r in again.rows] == pytest.approx([r["wall_s"] for r in first.rows])
     assert again.summary["notes"]  # says the per-step times were not pooled
+
+
+def test_overwrite_refuses_a_folder_that_is_not_a_run_and_deletes_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    mine = {"my_figure.png": "png", "summary.json": '{"mine": 1}', "data.csv": "a,b"}
+    for name, text in mine.items():
+        (tmp_path / name).write_text(text)
+    monkeypatch.setattr(rollout, "run_episode", lambda *a, **k: pytest.fail("an episode ran"))
+    with pytest.raises(ValueError, match=r"no manifest\.json") as err:
+        evaluate(LANE, ["random"], episodes=1, out=tmp_path, overwrite=True, **SHORT)
+    assert len(str(err.value).splitlines()) == 1
+    assert {p.name: p.read_text() for p in tmp_path.iterdir()} == mine
+
+
+def test_overwrite_of_a_run_removes_only_the_files_the_harness_writes(tmp_path: Path) -> None:
+    evaluate(LANE, ["random"], episodes=1, out=tmp_path, **SHORT)
+    (tmp_path / "trajectories.png").write_bytes(b"old plot")  # one the harness writes
+    (tmp_path / "my_figure.png").write_bytes(b"mine")  # one it does not
+    (tmp_path / ".summary.json.abc.tmp").write_text("a partial write")
+    evaluate(LANE, ["astar"], episodes=1, out=tmp_path, overwrite=True, **SHORT)
+    assert [r["policy"] for r in read_episodes(tmp_path / "episodes.csv")] == ["astar"]
+    assert (tmp_path / "my_figure.png").read_bytes() == b"mine"
+    assert not (tmp_path / "trajectories.png").exists()  # plots=False: the old one is gone
+    assert not (tmp_path / ".summary.json.abc.tmp").exists()
+
+
+def test_every_plot_the_harness_writes_is_one_overwrite_removes() -> None:
+    import re
+
+    import raltper_eval.plots as plots
+    from raltper_eval.records import PLOT_FILES
+
+    written = set(re.findall(r'"([a-z_]+\.png)"', Path(plots.__file__).read_text()))
+    assert written and written == set(PLOT_FILES)
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077], ids=["022", "077"])
+def test_the_run_files_get_the_mode_of_the_umask(tmp_path: Path, umask: int) -> None:
+    import os
+    import stat
+
+    old = os.umask(umask)
+    try:
+        evaluate(LANE, ["random"], episodes=1, out=tmp_path, **SHORT)
+    finally:
+        os.umask(old)
+    for name in ("episodes.csv", "summary.json", "manifest.json"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o666 & ~umask, name
+
+
+def test_the_resume_refusal_shows_where_two_long_values_differ(tmp_path: Path) -> None:
+    from raltper_eval.records import check_manifest
+
+    def policies(sha: str) -> list[dict[str, Any]]:
+        label = "ppo:/tmp/" + "a-long-folder-name/" * 4 + "swap.zip"
+        return [{"config": None, "label": label, "model_sha256": sha, "name": "ppo"}]
+
+    old = {"policies": policies("0" * 60 + "beef")}
+    new = {"policies": policies("0" * 60 + "cafe")}
+    with pytest.raises(ValueError, match="differs in 'policies'") as err:
+        check_manifest(old, new, tmp_path)
+    text = str(err.value)
+    assert len(text.splitlines()) == 1
+    was, now = text.split("(was ", 1)[1].split(", now ", 1)
+    assert "beef" in was and "cafe" in now and "cafe" not in was
