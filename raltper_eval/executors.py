@@ -42,18 +42,25 @@ BACKENDS = ("serial", "process", "ray")
 IN_FLIGHT_PER_WORKER = 2
 
 
-def check_count(value: Any, flag: str) -> int:
-    """``value`` as an int >= 1: ``TypeError`` unless an integer (not a bool: ``True`` is not
-    a count), ``ValueError`` below 1; the message names ``flag``."""
+def _integer(value: Any, flag: str, least: int, why: str = "") -> int:
+    """``value`` as an int >= ``least``: ``TypeError`` unless an integer (ints and numpy
+    integers; not a bool, a float or a string), ``ValueError`` below ``least``; the message
+    names ``flag`` (and ``why``)."""
     try:
-        n = operator.index(value)  # ints and numpy integers, not floats or strings
+        n = operator.index(value)
     except TypeError:
         n = None
     if n is None or isinstance(value, bool):
         raise TypeError(f"{flag} must be an integer, got {value!r}")
-    if n < 1:
-        raise ValueError(f"{flag} must be >= 1, got {n}")
+    if n < least:
+        raise ValueError(f"{flag} must be >= {least}{why}, got {n}")
     return n
+
+
+def check_count(value: Any, flag: str) -> int:
+    """``value`` as a count, an int >= 1 (``True`` is not a count); the message names
+    ``flag``."""
+    return _integer(value, flag, 1)
 
 
 def check_workers(workers: int | None) -> int:
@@ -66,15 +73,7 @@ def check_workers(workers: int | None) -> int:
 def check_seed(seed: int) -> int:
     """The first seed of a run as an int; ``TypeError`` unless an integer, ``ValueError``
     below 0 (Gymnasium seeds are non-negative)."""
-    try:
-        s = operator.index(seed)  # ints and numpy integers, not floats or strings
-    except TypeError:
-        s = None
-    if s is None or isinstance(seed, bool):
-        raise TypeError(f"--seed must be an integer, got {seed!r}")
-    if s < 0:
-        raise ValueError(f"--seed must be >= 0 (Gymnasium seeds are non-negative), got {s}")
-    return s
+    return _integer(seed, "--seed", 0, " (Gymnasium seeds are non-negative)")
 
 
 def max_in_flight(cpus: float) -> int:
