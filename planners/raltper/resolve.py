@@ -9,7 +9,9 @@
 So every MPC policy of one comparison plans with the same configuration except its defining
 fields, on every env, whether built by class or by name. A user override that contradicts a
 defining field is an error (``DiskPolicy`` with ``footprint="polygon"`` is not a disk
-baseline).
+baseline). Settings layer field by field, dicts key by key, except that a layer choosing
+another ``tracker`` starts that tracker's ``tracker_options`` afresh (the ones below it
+belong to the tracker it replaces).
 """
 
 from __future__ import annotations
@@ -35,6 +37,16 @@ class ResolvedPlanner:
     preset: str
 
 
+def _layer(top: RaltperConfig, base: RaltperConfig) -> RaltperConfig:
+    """``top`` layered on ``base``; where ``top`` chooses another tracker, ``base``'s
+    ``tracker_options`` (the keywords of its own tracker, e.g. the highway preset's CTRV
+    noise for its EKF) are dropped and only ``top``'s apply: the KF takes no heading noise."""
+    config = top.layered_on(base)
+    if "tracker" in top.explicit_fields and top.tracker != base.tracker:
+        config = config.replace(tracker_options=dict(top.tracker_options))
+    return config
+
+
 def resolve(
     view: EnvView,
     user: RaltperConfig | Mapping[str, Any] | None = None,
@@ -52,7 +64,7 @@ def resolve(
     chosen = preset(view.preset_name)
     config = RaltperConfig.from_dict(dict(chosen.settings), where=f"preset {view.preset_name!r}")
     if policy_defaults:
-        config = RaltperConfig.from_dict(dict(policy_defaults)).layered_on(config)
+        config = _layer(RaltperConfig.from_dict(dict(policy_defaults)), config)
     if user is not None:
         mine = RaltperConfig.from_dict(user, where="policy")
         for name, value in (defining or {}).items():
@@ -62,7 +74,7 @@ def resolve(
                     f"for {name}={getattr(mine, name)!r} — drop {name!r} from them or choose "
                     "another policy"
                 )
-        config = mine.layered_on(config)
+        config = _layer(mine, config)
     if defining:
         config = RaltperConfig.from_dict(dict(defining)).layered_on(config)
     if config.alpha is None:

@@ -11,6 +11,7 @@ import dataclasses
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import raltper_gym
@@ -88,6 +89,27 @@ def test_highway_preset_local_target_and_capped_steering() -> None:
         assert policy.config.local_target_distance == 30.0 and policy.config.tracker == "ekf"
         assert policy.model.delta_max == pytest.approx(HIGHWAY_STEERING_MAX)  # type: ignore[attr-defined]
         assert env.unwrapped.model.delta_max > HIGHWAY_STEERING_MAX  # type: ignore[attr-defined]
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("tracker", ["kf", "ukf", "imm"])
+def test_another_tracker_on_the_highway_drops_the_presets_tracker_options(tracker: str) -> None:
+    """The highway preset's tracker options are its CTRV EKF's keywords: with another tracker
+    they made every first ``predict`` fail (``calibrate --env RaltperHighway-v0`` with the
+    default ``--tracker kf`` wrote an error into every row)."""
+    env = _make("RaltperHighway-v0")
+    try:
+        ekf = RaltperPolicy.from_env(env, {"tracker_options": {"speed_std": 0.3}})
+        assert ekf.config.tracker_options["speed_std"] == 0.3  # merged key by key
+        assert ekf.config.tracker_options["heading_std"] == 5e-4  # the preset's others
+        policy = RaltperPolicy.from_env(env, {"tracker": tracker})
+        assert policy.config.tracker == tracker and policy.config.tracker_options == {}
+        obs, _ = env.reset(seed=0)
+        for k in range(3):
+            action, _ = policy.predict(obs, episode_start=np.array([k == 0]))
+            obs, *_ = env.step(action)
+        assert policy.last_info[0]["solve_ms"] > 0
     finally:
         env.close()
 
