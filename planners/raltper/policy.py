@@ -177,9 +177,23 @@ class RaltperPolicy(PerEnvPolicy):
         when a risk-feasible continuation starts with it, else replaced by the NMPC's plan with
         the proposal as the reference of ``u₀`` (:meth:`RaltperPlanner.act`). Returns the
         actions (batched like ``observation``); ``last_info[i]["intervened"]`` says which
-        were replaced.
+        were replaced. ``proposals``: one finite action per env (``(n_envs, nu)``, or
+        ``(nu,)`` for one env), else ``ValueError``; a proposal outside the action space is
+        clipped to it first, as the env clips actions (not counted as an intervention).
         """
-        self._proposals = np.asarray(proposals, dtype=float).reshape(self.n_envs, -1)
+        nu = self.model.nu
+        try:
+            given = np.asarray(proposals, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"proposals must be numeric actions, got {proposals!r}") from err
+        if given.size != self.n_envs * nu or given.shape[-1:] != (nu,):
+            raise ValueError(
+                f"proposals must hold one action of {nu} controls per env ({self.n_envs}): "
+                f"shape ({self.n_envs}, {nu}) (or ({nu},) for one env), got {given.shape}"
+            )
+        if not np.all(np.isfinite(given)):
+            raise ValueError(f"proposals must be finite, got {given.tolist()}")
+        self._proposals = given.reshape(self.n_envs, nu)
         try:
             actions, _ = self.predict(observation, None, episode_start)
         finally:

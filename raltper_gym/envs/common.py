@@ -237,17 +237,17 @@ class CommonEnvMixin:
     def set_render_overlay(
         self,
         plan: np.ndarray | None = None,
-        ellipses: Sequence[Ellipse] = (),
+        ellipses: Sequence[Ellipse] | None = (),
         label: str | None = None,
     ) -> None:
         """Hook for planners: draw ``plan`` (``(M, ≥2)`` planned states, m) and risk ``ellipses``
-        (world frame) on the next frames.
+        (world frame; None: none) on the next frames.
 
         The overlay stays until the next call or ``reset``; pass nothing to clear it.
         """
         self._overlay = {
             "plan": None if plan is None else np.asarray(plan, dtype=float),
-            "ellipses": tuple(ellipses),
+            "ellipses": () if ellipses is None else tuple(ellipses),
             "label": label,
         }
 

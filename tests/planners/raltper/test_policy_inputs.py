@@ -49,3 +49,19 @@ def test_its_own_observations_pass_batched_or_not() -> None:
     assert action.shape == (2,) and np.all(np.isfinite(action))
     with pytest.raises(ValueError, match="built for 1 envs, got 2"):
         policy.predict({k: np.stack([v, v]) for k, v in obs.items()})
+
+
+def test_filter_names_bad_proposals() -> None:
+    """A NaN proposal used to be reported as "pose must be finite", a (1, 3) one as a numpy
+    broadcast error."""
+    env = gym.make("RaltperLane-v0")
+    policy = RaltperPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"proposals must be finite, got \[nan, 0\.0\]"):
+        policy.filter(obs, np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match=r"one action of 2 controls per env \(1\).*got \(1, 3\)"):
+        policy.filter(obs, np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="proposals must be numeric"):
+        policy.filter(obs, "go")  # type: ignore[arg-type]
+    action = policy.filter(obs, np.array([[50.0, 9.0]]))  # clipped to the box, as the env does
+    assert env.action_space.contains(np.asarray(action, dtype=np.float32))

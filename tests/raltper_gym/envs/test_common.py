@@ -101,3 +101,12 @@ def test_an_env_that_has_rendered_pickles_and_copies() -> None:
     for other in copies:  # the same episode goes on in the copies
         assert all(np.array_equal(obs[k], v) for k, v in other.step(action)[0].items())
     env.close()
+
+
+def test_an_overlay_without_ellipses() -> None:
+    env = gym.make("RaltperLane-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.unwrapped.set_render_overlay(np.zeros((3, 3)), None)  # used to raise a bare TypeError
+    plan, ellipses, _ = env.unwrapped.render_overlay
+    assert plan.shape == (3, 3) and ellipses == ()
+    assert env.render().shape[2] == 3
