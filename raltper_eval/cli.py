@@ -561,15 +561,17 @@ def _calibrate(args: argparse.Namespace) -> int:
     env_config = _json_arg(args.env_config, "--env-config")
     _check_env_config(args.env, env_config, "--env-config")
     if args.out is not None:
-        from raltper_eval.records import check_out_folder
-
         out = Path(args.out)
         if out.is_dir() and any(out.iterdir()):
             raise UsageError(
                 f"--out {out} is not empty (calibrate neither resumes nor overwrites); "
                 "choose a new folder"
             )
-        check_out_folder(out)  # a file, or a folder that cannot be made: one line
+        from raltper_eval.records import check_out_folder
+
+        # a file, or a folder that cannot be made: one line; nothing is made yet (calibrate()
+        # makes the folder once the env and the settings pass)
+        check_out_folder(out, create=False)
     with Progress(f"calibrate {args.env}", 0, enabled=not args.no_progress) as bar:
         result = calibrate(
             args.env,

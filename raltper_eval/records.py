@@ -16,6 +16,7 @@ back, and resuming.
 from __future__ import annotations
 
 import csv
+import errno
 import hashlib
 import json
 import math
@@ -319,12 +320,28 @@ def _check_writable(out: Path) -> None:
         ) from err
 
 
-def check_out_folder(out: Path) -> None:
+def check_out_folder(out: Path, *, create: bool = True) -> None:
     """Make ``out`` a folder that takes files (created if missing); ``ValueError`` (one line,
-    naming the fix) when it is a file or cannot be created or written."""
+    naming the fix) when it is a file or cannot be created or written. ``create=False``:
+    check without making anything (a missing ``out`` needs its nearest existing parent to be
+    a folder this process may write to), for a command that checks more before it starts."""
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file, not a folder; choose a folder path")
-    _check_writable(out)
+    if create:
+        _check_writable(out)
+        return
+    parent = out
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    why = None
+    if not parent.is_dir():
+        why = os.strerror(errno.ENOTDIR)
+    elif not os.access(parent, os.W_OK | os.X_OK):
+        why = os.strerror(errno.EACCES)
+    if why is not None:
+        raise ValueError(
+            f"--out {out} is not a writable folder ({why}); choose a folder you can write to"
+        )
 
 
 def prepare_out(
