@@ -122,7 +122,7 @@ def _checked(value: Any, kind: type, name: str, prefix: str = "") -> Any:
             raise TypeError(f"{name} must be {expected}, {got}")
         out = float(value)
         if math.isnan(out):
-            raise ValueError(f"{name} must be {expected}, got nan")
+            raise ValueError(f"{name} must be {expected} other than NaN, got nan")
         return out
     if not isinstance(value, kind):
         raise TypeError(f"{name} must be {expected}, {got}")

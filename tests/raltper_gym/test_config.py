@@ -73,7 +73,9 @@ def test_values_must_have_their_defaults_type(override: dict, message: str) -> N
 
 
 def test_nan_is_refused_as_a_value() -> None:
-    with pytest.raises(ValueError, match=r"config\['dt'\].*nan"):
+    with pytest.raises(
+        ValueError, match=r"config\['dt'\] must be a number \(int or float\) other than NaN"
+    ):
         merge_config(DEFAULTS, {"dt": float("nan")})
 
 
