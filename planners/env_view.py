@@ -217,17 +217,15 @@ class _SingleEnv(EnvView):
 
     def check_native_observations(self) -> EnvView:
         outer, own = self.env.observation_space, getattr(self._base, "observation_space", None)
-        if not isinstance(own, gym.spaces.Dict) or outer is own:
-            return self
+        if not isinstance(own, gym.spaces.Dict) or not isinstance(outer, gym.spaces.Dict):
+            return self  # a flattened observation: EnvFacts names that
         changed = [
             f"{key!r} {sub.shape} -> "
             + (str(outer[key].shape) if key in outer.spaces else "missing")
             for key, sub in own.spaces.items()
-            if not isinstance(outer, gym.spaces.Dict)
-            or key not in outer.spaces
-            or outer[key].shape != sub.shape
+            if key not in outer.spaces or outer[key].shape != sub.shape
         ]
-        if changed and isinstance(outer, gym.spaces.Dict):
+        if changed:
             raise TypeError(
                 "the planners read the env's own observation, but a wrapper changes it ("
                 + "; ".join(changed)

@@ -294,13 +294,13 @@ def _check_dynamic(env: Any) -> None:
     if has_dynamic_obstacles(type(env.unwrapped)):
         return
     import gymnasium as gym
-    from gymnasium.envs.registration import load_env_creator
+
+    from raltper_gym import env_class
 
     ids: list[str] = []
-    for env_id, spec in sorted(gym.registry.items()):
+    for env_id in sorted(gym.registry):
         if env_id.startswith("Raltper"):
-            entry = spec.entry_point
-            cls = load_env_creator(entry) if isinstance(entry, str) else entry
+            cls = env_class(env_id)
             if isinstance(cls, type) and has_dynamic_obstacles(cls):
                 ids.append(env_id)
     name = env.spec.id if env.spec is not None else type(env.unwrapped).__name__

@@ -222,19 +222,14 @@ def _check_env_config(env_id: str, config: Any, flag: str) -> None:
     converted; a ``TypeError`` raised later is a bug and keeps its traceback."""
     if config is None:
         return
-    import gymnasium as gym
-    from gymnasium.envs.registration import load_env_creator
+    from raltper_gym import env_class
 
-    from raltper_gym.config import merge_config
-
-    entry = gym.registry[env_id].entry_point
-    creator: Any = load_env_creator(entry) if isinstance(entry, str) else entry
-    if not hasattr(creator, "default_config"):
+    creator = env_class(env_id)
+    if not hasattr(creator, "merged_config"):
         return  # not a raltper_gym env class: gym.make checks its own config
-    optional = creator.optional_config_types() if hasattr(creator, "optional_config_types") else {}
     for cfg in config if isinstance(config, list) else [config]:
         try:
-            merge_config(creator.default_config(), cfg, optional=optional)
+            creator.merged_config(cfg)
         except (TypeError, ValueError) as err:
             raise UsageError(f"{flag}: {err}") from err
 
@@ -291,16 +286,14 @@ def env_descriptions() -> dict[str, str]:
     import inspect
 
     import gymnasium as gym
-    from gymnasium.envs.registration import load_env_creator
 
-    import raltper_gym  # noqa: F401
+    from raltper_gym import env_class
 
     out = {}
     for env_id in sorted(i for i in gym.registry if i.startswith("Raltper")):
-        entry = gym.registry[env_id].entry_point
         line = ""
         try:
-            creator = load_env_creator(entry) if isinstance(entry, str) else entry
+            creator = env_class(env_id)
             module = inspect.getmodule(creator)
             docs = [inspect.getdoc(module) or "", inspect.getdoc(creator) or ""]
         except Exception as err:  # an env whose extra is missing still gets listed

@@ -5,7 +5,9 @@ Importing the package registers the environment ids; nothing else happens at imp
 
 from __future__ import annotations
 
-from gymnasium.envs.registration import register, registry
+from typing import Any
+
+from gymnasium.envs.registration import load_env_creator, register, registry
 
 __version__ = "0.1.0"
 
@@ -26,4 +28,13 @@ for _env_id, (_entry, _steps) in ENV_IDS.items():
     if _env_id not in registry:
         register(id=_env_id, entry_point=_entry, max_episode_steps=_steps)
 
-__all__ = ["ENV_IDS", "__version__"]
+__all__ = ["ENV_IDS", "__version__", "env_class"]
+
+
+def env_class(env_id: str) -> Any:
+    """What ``env_id`` is registered to build (its env class, for the ids of this package),
+    imported but not built: for reading its ``default_config`` or docstring without making an
+    env. ``KeyError`` for an unregistered id; an ``ImportError`` where its module's extra is
+    missing."""
+    entry = registry[env_id].entry_point
+    return load_env_creator(entry) if isinstance(entry, str) else entry

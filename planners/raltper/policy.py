@@ -39,9 +39,8 @@ class EnvFacts:
     @classmethod
     def of(cls, view: EnvView) -> EnvFacts:
         view.check_native_actions()
+        view.check_native_observations()
         space = view.single_observation_space
-        if isinstance(space, gym.spaces.Dict):
-            view.check_native_observations()
         if not isinstance(space, gym.spaces.Dict):
             raise TypeError(
                 "RALTPER needs the Dict observation of a raltper_gym env; do not flatten it "

@@ -138,13 +138,16 @@ class CommonEnvMixin:
     def _validate(self, cfg: dict[str, Any]) -> None:
         """Raise ``ValueError`` for impossible values in the merged ``cfg``."""
 
+    @classmethod
+    def merged_config(cls, config: Mapping[str, Any] | None) -> dict[str, Any]:
+        """``config`` merged into :meth:`default_config`: unknown keys raise ``ValueError``,
+        wrongly typed values ``TypeError`` (:func:`raltper_gym.config.merge_config`), as the
+        constructor does, without building an env (the range checks need one)."""
+        return merge_config(cls.default_config(), config, optional=cls.optional_config_types())
+
     def _configure(self, config: dict[str, Any] | None, render_mode: str | None) -> None:
-        """Merge ``config`` into :meth:`default_config` (unknown keys raise ``ValueError``,
-        wrongly typed values ``TypeError``; :func:`raltper_gym.config.merge_config`), validate
-        it, and check ``render_mode``."""
-        self.config = merge_config(
-            self.default_config(), config, optional=self.optional_config_types()
-        )
+        """:meth:`merged_config`, validated, and ``render_mode`` checked."""
+        self.config = self.merged_config(config)
         self._validate(self.config)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
