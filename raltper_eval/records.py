@@ -22,6 +22,7 @@ import json
 import math
 import os
 import platform
+import secrets
 import tempfile
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, is_dataclass
@@ -91,19 +92,26 @@ def jsonable(x: Any) -> Any:
     return x
 
 
-def _default_mode() -> int:
-    """The mode ``open(path, "w")`` gives a new file: ``0o666`` less the umask."""
-    umask = os.umask(0)  # reading the umask means setting it; put it straight back
-    os.umask(umask)
-    return 0o666 & ~umask
+def _open_new(path: Path) -> tuple[int, str]:
+    """A new, unique temporary file beside ``path``, opened for writing with the mode
+    ``open(path, "w")`` gives (``0o666`` less the umask, applied by the kernel: reading the
+    umask would mean setting it, which is not thread-safe). ``mkstemp`` makes ``0o600``,
+    but a results file is shared."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        tmp = str(path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp")
+        try:
+            return os.open(tmp, flags, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(errno.EEXIST, f"no unused temporary name beside {path}")
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = _open_new(path)
     try:
         with os.fdopen(fd, "w", newline="") as f:
             f.write(text)
-        os.chmod(tmp, _default_mode())  # mkstemp makes 0600; a results file is shared
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

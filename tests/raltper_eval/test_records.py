@@ -142,3 +142,22 @@ def test_the_resume_refusal_shows_where_two_long_values_differ(tmp_path: Path) -
     assert len(text.splitlines()) == 1
     was, now = text.split("(was ", 1)[1].split(", now ", 1)
     assert "beef" in was and "cafe" in now and "cafe" not in was
+
+
+def test_writing_a_run_file_leaves_the_umask_alone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The file mode comes from the kernel's umask at ``open``: the write never sets the
+    process umask (reading it that way is not thread-safe), and no temporary file is left."""
+
+    import os
+
+    from raltper_eval.records import write_json
+
+    def refuse(mask: int) -> int:
+        raise AssertionError(f"os.umask({mask:o}) called")
+
+    monkeypatch.setattr(os, "umask", refuse)
+    write_json(tmp_path / "summary.json", {"a": 1})
+    assert json.loads((tmp_path / "summary.json").read_text()) == {"a": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
