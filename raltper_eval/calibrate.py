@@ -280,32 +280,31 @@ def _check_policy_config(
         )
 
 
-def has_dynamic_obstacles(env_cls: type) -> bool:
-    """Whether the env class has dynamic obstacles (walkers or cars), read from its default
-    config without building it: the envs with dynamic obstacles take
-    ``config["detection_range"]`` (late detection, :mod:`raltper_gym.envs.observation`)."""
-    defaults = getattr(env_cls, "default_config", None)
-    return callable(defaults) and "detection_range" in defaults()
-
-
 def _check_dynamic(env: Any) -> None:
-    """``ValueError`` naming the envs that have them, for an env without dynamic obstacles:
-    its plans hold no chance constraints, so there is nothing to calibrate."""
-    if has_dynamic_obstacles(type(env.unwrapped)):
+    """``ValueError`` naming the envs that have them, for an env without dynamic obstacles
+    (:meth:`~raltper_gym.envs.common.CommonEnvMixin.has_dynamic_obstacles` of its config, so
+    a highway with ``vehicles_count`` 0 is one): its plans hold no chance constraints, so
+    there is nothing to calibrate."""
+    inner = env.unwrapped
+    if type(inner).has_dynamic_obstacles(inner.config):
         return
     import gymnasium as gym
 
     from raltper_gym import env_class
+    from raltper_gym.envs.common import CommonEnvMixin
 
     ids: list[str] = []
     for env_id in sorted(gym.registry):
         if env_id.startswith("Raltper"):
             cls = env_class(env_id)
-            if isinstance(cls, type) and has_dynamic_obstacles(cls):
+            dynamic = isinstance(cls, type) and issubclass(cls, CommonEnvMixin)
+            if dynamic and cls.has_dynamic_obstacles():
                 ids.append(env_id)
-    name = env.spec.id if env.spec is not None else type(env.unwrapped).__name__
+    name = env.spec.id if env.spec is not None else type(inner).__name__
+    # the class has them by default: this config removed them (a highway without cars)
+    why = " with this --env-config" if type(inner).has_dynamic_obstacles() else ""
     raise ValueError(
-        f"{name} has no dynamic obstacles, so its plans hold no chance constraints to "
+        f"{name} has no dynamic obstacles{why}, so its plans hold no chance constraints to "
         f"calibrate; choose an env with walkers or cars: {', '.join(ids)}"
     )
 

@@ -130,6 +130,14 @@ class CommonEnvMixin:
         raise NotImplementedError
 
     @classmethod
+    def has_dynamic_obstacles(cls, config: Mapping[str, Any] | None = None) -> bool:
+        """Whether an env of this class built with ``config`` has dynamic obstacles (walkers
+        or cars), without building it: the envs with dynamic obstacles take
+        ``config["detection_range"]`` (late detection). The highway overrides it: no cars
+        when ``vehicles_count`` is 0."""
+        return "detection_range" in cls.merged_config(config)
+
+    @classmethod
     def optional_config_types(cls) -> dict[str, type]:
         """For each config key whose default is ``None``, the type a value must otherwise have
         (``float``: a number, ``dict``: a mapping), checked by the merge."""

@@ -7,6 +7,7 @@ it is imported when the env is constructed, never when :mod:`raltper_gym` regist
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -125,7 +126,8 @@ class HighwayEnv(HighwayEnvBase):
     road), ``cost`` (1.0 on a step with a collision or a road departure), ``clearance``
     (m, exact distance from the ego rectangle to the nearest car rectangle, all cars),
     ``distance_to_goal`` (m, longitudinal, ≥ 0), ``true_obstacles`` (K × 2 true centres of
-    the slots), ``time`` (s), ``applied_action`` (the clipped ``(a, δ)``).
+    the slots), ``time`` (s), ``applied_action`` (the clipped ``(a, δ)``; zeros in
+    ``reset``'s info).
 
     ## Scenario
 
@@ -184,6 +186,10 @@ class HighwayEnv(HighwayEnvBase):
     @classmethod
     def optional_config_types(cls) -> dict[str, type]:
         return {**super().optional_config_types(), "detection_range": float}
+
+    @classmethod
+    def has_dynamic_obstacles(cls, config: Mapping[str, Any] | None = None) -> bool:
+        return int(cls.merged_config(config)["vehicles_count"]) > 0
 
     def _validate(self, cfg: dict[str, Any]) -> None:
         super()._validate(cfg)

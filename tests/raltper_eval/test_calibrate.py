@@ -175,3 +175,23 @@ def test_episodes_and_workers_are_integers(
     # calibrate() used to run int(2.5) = 2 episodes, silently
     with pytest.raises(error, match=re.escape(message)):
         calibrate("RaltperLane-v0", [0.1], **kwargs)
+
+
+def test_a_highway_without_cars_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The dynamic-obstacle check reads the env's config, not only its class: a highway with
+    ``vehicles_count`` 0 has no cars, so nothing to calibrate (it used to run and print an
+    empty table)."""
+    monkeypatch.setattr(calibrate_module, "calibration_episode", _no_episode)
+    argv = ["calibrate", "--env", "RaltperHighway-v0", "--alpha", "0.1", "--episodes", "1"]
+    argv += ["--env-config", '{"vehicles_count": 0}', "--no-progress"]
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(
+        "raltper calibrate: error: RaltperHighway-v0 has no dynamic obstacles with this "
+        "--env-config"
+    )
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(ValueError, match="has no dynamic obstacles with this --env-config"):
+        calibrate("RaltperHighway-v0", [0.1], 1, env_config={"vehicles_count": 0})

@@ -24,6 +24,25 @@ def test_planner_preset_names() -> None:
     assert gym.make("RaltperParking-v0").unwrapped.planner_preset == "parking"
 
 
+def test_has_dynamic_obstacles_reads_the_config() -> None:
+    """Walkers or cars, per class and config, without building an env."""
+    from raltper_gym import env_class
+
+    def dynamic(env_id: str, config: dict[str, object] | None = None) -> bool:
+        cls = env_class(env_id)
+        assert isinstance(cls, type) and issubclass(cls, CommonEnvMixin)
+        return cls.has_dynamic_obstacles(config)
+
+    for env_id in ("RaltperLane-v0", "RaltperCrossing-v0", "RaltperOpenAreaDynamic-v0"):
+        assert dynamic(env_id)
+    assert not dynamic("RaltperOpenArea-v0")
+    pytest.importorskip("highway_env")
+    assert dynamic("RaltperHighway-v0") and not dynamic("RaltperParking-v0")
+    assert not dynamic("RaltperHighway-v0", {"vehicles_count": 0})
+    with pytest.raises(ValueError, match="vehicles_cont"):
+        dynamic("RaltperHighway-v0", {"vehicles_cont": 0})
+
+
 def test_check_action() -> None:
     box = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
     a = check_action([0.5, 3.0], box)  # out of range is the env's to clip, not an error
