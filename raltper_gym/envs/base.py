@@ -31,6 +31,10 @@ __all__ = ["RaltperEnv"]
 _MAY_BE_INF = frozenset({"detection_range"})
 
 
+#: the names of ``info["reward_terms"]``, in ``step``'s order (all 0.0 in ``reset``'s info)
+REWARD_TERMS = ("progress", "time", "control", "collision", "offroad", "goal")
+
+
 class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
     """Base class: a differential-drive ego among static shapes and walking pedestrians.
 
@@ -185,6 +189,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._trail = [self._state.copy()]
         self._prev_goal_dist = self._goal_distance()
         info = self._evaluate()
+        info["reward_terms"] = dict.fromkeys(REWARD_TERMS, 0.0)  # step's keys, no step yet
         if self.render_mode == "human":
             self.render()
         return self._observation(), info

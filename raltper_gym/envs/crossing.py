@@ -94,7 +94,7 @@ class CrossingEnv(LaneBaseEnv):
     ``is_success``, ``collision``, ``offroad``, ``cost`` (1.0 on a step with a collision or a
     lane departure), ``clearance`` (m, true distance from the footprint to the pedestrian),
     ``distance_to_goal`` (m), ``true_obstacles`` (true centre, never masked), ``time`` (s),
-    ``reward_terms``.
+    ``reward_terms`` (all 0.0 in ``reset``'s info).
 
     ## Arguments
 

@@ -357,6 +357,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
         self._draw_noise()
         self._update_slots()
         info = self._evaluate(at_limit=False, inner_info=inner_info)[0]
+        info["applied_action"] = np.zeros(2)  # step's keys: no action applied yet
         if self.render_mode == "human":
             self.render()
         return self._observation(), info

@@ -107,7 +107,8 @@ class LaneCrowdEnv(LaneBaseEnv):
     ``is_success``, ``collision``, ``offroad``, ``cost`` (1.0 on a step with a collision or a
     lane departure), ``clearance`` (m, true distance from the footprint to the nearest
     pedestrian), ``distance_to_goal`` (m), ``true_obstacles`` (true centres, ``(3, 2)``:
-    inf rows past the episode's pedestrians; never masked), ``time`` (s), ``reward_terms``.
+    inf rows past the episode's pedestrians; never masked), ``time`` (s), ``reward_terms``
+    (all 0.0 in ``reset``'s info).
 
     ## Arguments
 

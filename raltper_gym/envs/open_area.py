@@ -79,7 +79,8 @@ class OpenAreaEnv(OpenAreaBaseEnv):
 
     ``is_success``, ``collision``, ``offroad``, ``cost``, ``clearance`` (m, exact distance
     from the footprint to the nearest obstacle), ``distance_to_goal``, ``time``,
-    ``true_obstacles`` (``(1, 2)``, inf: no walker), ``reward_terms``.
+    ``true_obstacles`` (``(1, 2)``, inf: no walker), ``reward_terms`` (all 0.0 in
+    ``reset``'s info).
 
     ## Arguments
 

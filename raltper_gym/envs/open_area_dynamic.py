@@ -109,7 +109,7 @@ class OpenAreaDynamicEnv(OpenAreaBaseEnv):
     leaving the area), ``clearance`` (m, exact distance from the footprint to the nearest
     static obstacle or walker), ``distance_to_goal`` (m), ``true_obstacles`` (true walker
     centres, ``(3, 2)``: inf rows past the episode's walkers; never masked), ``time`` (s),
-    ``reward_terms``.
+    ``reward_terms`` (all 0.0 in ``reset``'s info).
 
     ## Arguments
 

@@ -83,7 +83,8 @@ class ParkingEnv(HighwayEnvBase):
     As RaltperHighway-v0: ``is_success``, ``collision``, ``crashed``, ``offroad``, ``cost``,
     ``clearance`` (m, exact distance from the ego rectangle to the nearest parked car),
     ``distance_to_goal`` (m, centre to goal centre), ``true_obstacles``, ``time``,
-    ``applied_action``, plus ``heading_error`` (rad) and ``highway_env_success``.
+    ``applied_action`` (zeros in ``reset``'s info), plus ``heading_error`` (rad) and
+    ``highway_env_success``.
 
     ## Scenario
 

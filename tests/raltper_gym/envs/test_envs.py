@@ -134,6 +134,23 @@ def test_info_keys_and_types(env_id: str) -> None:
     assert info["cost"] in (0.0, 1.0) and info["clearance"] > 0
 
 
+@pytest.mark.parametrize("env_id", _registered())
+def test_reset_info_has_the_step_info_keys(env_id: str) -> None:
+    """Every key of step's info is in reset's too, so that a logger built from the first info
+    finds them all: the reward terms are 0.0 and the applied action zeros before any step
+    (reset's info lacked ``reward_terms`` / ``applied_action``)."""
+    env = gym.make(env_id)
+    _, first = env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert set(info) <= set(first), set(info) - set(first)
+    if "reward_terms" in info:
+        assert first["reward_terms"].keys() == info["reward_terms"].keys()
+        assert all(v == 0.0 for v in first["reward_terms"].values())
+    if "applied_action" in info:
+        assert np.array_equal(first["applied_action"], np.zeros(2))
+        assert np.shape(first["applied_action"]) == np.shape(info["applied_action"])
+
+
 @pytest.mark.parametrize("env_id", CORE_IDS)
 def test_rendering_returns_nonblank_frame(env_id: str) -> None:
     env = gym.make(env_id, render_mode="rgb_array")
