@@ -269,16 +269,6 @@ def _check_out_file(path: Path) -> None:
         raise UsageError(f"--out {path}: cannot write in {folder} ({err.strerror or err})") from err
 
 
-def _model_files(model: Path) -> list[Path]:
-    """The files ``raltper train`` writes for ``model`` (``.zip``) that exist already: the
-    model, its ``.json`` record, its ``.png`` learning curve and its Monitor logs."""
-    found = [p for p in (model.with_suffix(s) for s in (".zip", ".json", ".png")) if p.exists()]
-    logs = model.with_suffix(".monitor")
-    if logs.is_dir() and any(logs.glob("*.monitor.csv")):
-        found.append(logs)
-    return found
-
-
 def env_descriptions() -> dict[str, str]:
     """Registered ``Raltper*`` ids -> one line: the first paragraph of the env module's
     docstring (without its ``ID:`` prefix), else the first prose paragraph of the env class's
@@ -432,7 +422,9 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
         _check_env_config(args.env, cfg, "--eval-env-config")
     out = Path(args.out)
     _check_out_file(out.with_suffix(".zip"))
-    existing = _model_files(out.with_suffix(".zip"))
+    from planners.rl.training import model_files  # imports neither SB3 nor torch
+
+    existing = model_files(out)
     if existing and not args.overwrite:
         names = ", ".join(p.name for p in existing)
         raise UsageError(
@@ -471,6 +463,7 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
             progress_bar=not args.no_progress,
             torch_threads=args.threads,
             command=["raltper", *argv],
+            overwrite=args.overwrite,
         )
     ev = result.record.get("evaluation", {})
     if ev:

@@ -314,10 +314,10 @@ def test_train_refuses_an_existing_model_without_overwrite(
     _one_line_error(capsys, "holds a trained model already", existing, "--overwrite", cmd="train")
     assert (tmp_path / existing).read_bytes() == b"an earlier model"
 
-    calls: list[Path] = []
+    calls: list[tuple[Path, bool]] = []
 
     def trained(algo: str, env_id: str, timesteps: int, seed: int, out: Path, **kw: Any) -> Any:
-        calls.append(out)
+        calls.append((out, kw["overwrite"]))
         path = out.with_suffix(".zip")
         return types.SimpleNamespace(
             record={}, model_path=path, record_path=path.with_suffix(".json"), curve_path=None
@@ -325,7 +325,7 @@ def test_train_refuses_an_existing_model_without_overwrite(
 
     monkeypatch.setattr(agents, "train_and_record", trained)
     assert main([*argv, "--overwrite"]) == 0
-    assert calls == [tmp_path / "model.zip"]
+    assert calls == [(tmp_path / "model.zip", True)]  # planners.rl.train replaces it
 
 
 @pytest.mark.parametrize(

@@ -40,6 +40,7 @@ __all__ = [
     "check_hyperparameters",
     "env_configs",
     "make_training_env",
+    "model_files",
     "monitor_dir",
     "train",
 ]
@@ -94,6 +95,21 @@ class TrainResult:
 def monitor_dir(model_path: str | Path) -> Path:
     """The folder of a model's Monitor logs: ``<model without .zip>.monitor``."""
     return Path(model_path).with_suffix(".monitor")
+
+
+def model_files(model_path: str | Path) -> list[Path]:
+    """The files of a trained model at ``model_path`` (``.zip`` added) that exist: the model,
+    its ``.json`` record, its ``.png`` learning curve (``raltper train`` draws it) and its
+    Monitor logs (:func:`monitor_dir`, when it holds a log). :func:`train` refuses to replace
+    them unless ``overwrite=True``."""
+    model = Path(model_path)
+    if model.suffix != ".zip":
+        model = model.with_suffix(".zip")
+    found = [p for p in (model.with_suffix(s) for s in (".zip", ".json", ".png")) if p.exists()]
+    logs = monitor_dir(model)
+    if logs.is_dir() and any(logs.glob("*.monitor.csv")):
+        found.append(logs)
+    return found
 
 
 def env_configs(env_config: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None) -> list[dict]:
@@ -315,6 +331,7 @@ def train(
     progress_bar: bool = True,
     torch_threads: int = 1,
     command: list[str] | None = None,
+    overwrite: bool = False,
 ) -> TrainResult:
     """Train ``algo`` (``ppo``, ``sac``, ``ppo-lag``) on ``env_id`` and save ``out``
     (``.zip``), ``out.json`` (the record) and the Monitor logs (:func:`monitor_dir`).
@@ -325,6 +342,11 @@ def train(
     the hyperparameters and the env config.
     (``raltper train`` adds the metrics of deterministic rollouts with
     ``raltper_eval.agents``; the planners do not depend on the evaluation.)
+
+    A model already at ``out`` (any of :func:`model_files`: ``.zip``, ``.json``, ``.png`` or
+    Monitor logs) raises ``FileExistsError`` before any env is built, unless
+    ``overwrite=True``, which replaces them (the stale ``.png`` is removed; ``raltper
+    train`` draws the new curve).
     """
     if int(timesteps) < 1:
         raise ValueError(f"timesteps must be >= 1, got {timesteps}")
@@ -333,16 +355,24 @@ def train(
     cfgs = env_configs(env_config)
     cls = algo_class(algo)
     check_hyperparameters(algo, hyperparameters)  # before an env or a log folder is made
+    out = Path(out)
+    if out.suffix != ".zip":
+        out = out.with_suffix(".zip")
+    existing = model_files(out)
+    if existing and not overwrite:
+        names = ", ".join(p.name for p in existing)
+        raise FileExistsError(
+            f"{out} holds a trained model already ({names}); pass overwrite=True to replace "
+            "it, or choose a new path"
+        )
     import torch
 
     torch.set_num_threads(int(torch_threads))
     from stable_baselines3.common.utils import set_random_seed
 
     set_random_seed(seed)
-    out = Path(out)
-    if out.suffix != ".zip":
-        out = out.with_suffix(".zip")
     out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".png").unlink(missing_ok=True)  # the old model's curve (overwrite=True)
     logs = monitor_dir(out)
     env = make_training_env(env_id, cfgs, n_envs=n_envs, policy=policy, log_dir=logs)
     hp: dict[str, Any] = copy.deepcopy(dict(DEFAULT_HYPERPARAMETERS[algo]))

@@ -87,6 +87,37 @@ def test_the_scaled_extractor_divides_each_component_by_its_bound() -> None:
     np.testing.assert_allclose(out, expected, rtol=1e-6)
 
 
+def test_an_existing_model_is_replaced_only_with_overwrite(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import planners.rl.training as training
+
+    kw = {
+        "env_config": {"max_steps": 10, "observation": OBS},
+        "hyperparameters": TINY_PPO,
+        "progress_bar": False,
+    }
+    first = train("ppo", LANE, 64, 0, tmp_path / "m", **kw)  # ".zip" added
+    assert first.model_path == tmp_path / "m.zip"
+    (tmp_path / "m.png").write_bytes(b"the first model's curve")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    with monkeypatch.context() as m:
+        m.setattr(training, "make_training_env", lambda *a, **k: pytest.fail("built an env"))
+        for out in (tmp_path / "m.zip", tmp_path / "m"):
+            with pytest.raises(FileExistsError, match=r"m\.zip, m\.json, m\.png, m\.monitor"):
+                train("ppo", LANE, 64, 1, out, **kw)
+        with pytest.raises(FileExistsError, match="overwrite=True"):
+            train("ppo", LANE, 64, 1, tmp_path / "m.zip", **kw)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before
+    (tmp_path / "m.zip").unlink()  # any one of the files counts
+    with pytest.raises(FileExistsError, match="m.json"):
+        train("ppo", LANE, 64, 1, tmp_path / "m.zip", **kw)
+    again = train("ppo", LANE, 64, 1, tmp_path / "m.zip", overwrite=True, **kw)
+    assert again.record["seed"] == 1 and again.model_path.exists()
+    assert json.loads((tmp_path / "m.json").read_text())["seed"] == 1
+    assert not (tmp_path / "m.png").exists()  # the old model's curve is not left beside it
+
+
 def test_bad_arguments_name_the_fix(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="algo must be one of"):
         train("td3", LANE, 10, 0, tmp_path / "x.zip")
