@@ -437,7 +437,7 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
     except ImportError as err:
         raise UsageError(str(err)) from err
     try:
-        check_hyperparameters(args.algo, hyperparams)
+        check_hyperparameters(args.algo, hyperparams, args.policy)
     except (TypeError, ValueError) as err:
         raise UsageError(f"--hyperparams: {err}") from err
     from raltper_eval.progress import Progress

@@ -333,6 +333,7 @@ def test_train_refuses_an_existing_model_without_overwrite(
     [
         ('{"bogus": 1}', "unknown ppo hyperparameter 'bogus'"),
         ('{"learning_rate": "fast"}', "'learning_rate' must be a finite number"),
+        ('{"policy_kwargs": {"net_arhc": [64]}}', "unknown policy_kwargs key 'net_arhc'"),
     ],
 )
 def test_train_refuses_bad_hyperparams_before_building_anything(
@@ -349,6 +350,22 @@ def test_train_refuses_bad_hyperparams_before_building_anything(
     assert main(argv) == 2
     _one_line_error(capsys, "--hyperparams:", fragment, cmd="train")
     assert not list(tmp_path.iterdir())  # no model.monitor/
+
+
+def test_train_checks_sac_strings_and_the_chosen_policys_kwargs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    sac = ["train", "--algo", "sac", "--env", LANE, "--timesteps", "10", "--no-progress"]
+    out = ["--out", str(tmp_path / "model.zip")]
+    assert main([*sac, "--hyperparams", '{"ent_coef": "learn"}', *out]) == 2
+    _one_line_error(capsys, "--hyperparams:", "'ent_coef' must be a number, 'auto' or", cmd="train")
+    kwargs = '{"policy_kwargs": {"ortho_init": false}}'  # PPO's policies take it, SAC's do not
+    assert main([*sac, "--policy", "MlpPolicy", "--hyperparams", kwargs, *out]) == 2
+    _one_line_error(capsys, "--hyperparams:", "'ortho_init' for sac's MlpPolicy", cmd="train")
+    assert not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize(

@@ -38,10 +38,12 @@ __all__ = [
     "POLICIES",
     "TrainResult",
     "check_hyperparameters",
+    "check_policy_kwargs",
     "env_configs",
     "make_training_env",
     "model_files",
     "monitor_dir",
+    "policy_class",
     "train",
 ]
 
@@ -236,12 +238,18 @@ def _fits(value: Any, arm: Any) -> bool | None:
         return isinstance(value, str)
     origin = typing.get_origin(arm) or arm
     if origin in (dict, Mapping):
-        return isinstance(value, Mapping)
+        args = typing.get_args(arm)
+        if not isinstance(value, Mapping):
+            return False
+        return not args or all(_fits(v, args[1]) is not False for v in value.values())
     if origin is tuple:
         items = typing.get_args(arm)
         if not isinstance(value, list | tuple) or (items and len(value) != len(items)):
             return False
         return all(_fits(v, a) is not False for v, a in zip(value, items, strict=False))
+    if origin is list:  # e.g. a policy's net_arch: list[int] | dict[str, list[int]]
+        (item,) = typing.get_args(arm) or (Any,)
+        return isinstance(value, list) and all(_fits(v, item) is not False for v in value)
     if isinstance(origin, type):
         return isinstance(value, origin)  # callables (schedules), classes: not from JSON
     return None
@@ -259,20 +267,116 @@ def _expected(annotation: Any) -> str:
         elif arm in _WORDS:
             words.append(_WORDS[arm])
         elif origin in (dict, Mapping):
-            words.append("a JSON object")
+            args = typing.get_args(arm)
+            inner = _plural(args[1]) if args and args[1] is not Any else "values"
+            words.append("a JSON object" + (f" of {inner}" if inner != "values" else ""))
+        elif origin is list:
+            args = typing.get_args(arm)
+            words.append(f"a list of {_plural(args[0])}" if args else "a list")
         elif origin is tuple:
             inner = ", ".join(_WORDS.get(a, "a value") for a in typing.get_args(arm))
             words.append(f"a list [{inner}]")
     return " or ".join(dict.fromkeys(words)) or "a value SB3 builds in Python (not JSON)"
 
 
-def check_hyperparameters(algo: str, hyperparameters: Mapping[str, Any] | None) -> None:
+def _plural(annotation: Any) -> str:
+    if typing.get_origin(annotation) is list and typing.get_args(annotation):
+        return f"lists of {_plural(typing.get_args(annotation)[0])}"
+    words = {bool: "booleans", int: "integers", float: "finite numbers", str: "strings"}
+    return words.get(annotation, "values")
+
+
+#: policy ``__init__`` arguments the SB3 algorithm passes itself, and what sets each
+_SET_BY_ALGO = {
+    "observation_space": "the env",
+    "action_space": "the env",
+    "lr_schedule": "the learning_rate hyperparameter",
+    "use_sde": "the use_sde hyperparameter",
+}
+
+
+def _auto_coefficient(text: str) -> bool:
+    """``"auto"`` or ``"auto_<initial value > 0>"`` (SAC's ``ent_coef``)."""
+    if text == "auto":
+        return True
+    head, _, number = text.partition("_")
+    try:
+        return head == "auto" and math.isfinite(float(number)) and float(number) > 0
+    except ValueError:
+        return False
+
+
+#: the strings SB3 documents for arguments that take a number or a string: the check on the
+#: string, and the words of the error
+_STRINGS: Mapping[str, tuple[typing.Callable[[str], bool], str]] = {
+    "ent_coef": (_auto_coefficient, "a number, 'auto' or 'auto_<initial value > 0>'"),
+    "target_entropy": (lambda text: text == "auto", "a number or 'auto'"),
+}
+#: the units of ``train_freq=[n, unit]`` (SB3's ``TrainFrequencyUnit``)
+_TRAIN_FREQ_UNITS = ("step", "episode")
+
+
+def policy_class(algo: str, policy: str = "MultiInputPolicy") -> type:
+    """The SB3 policy class that :func:`train` builds for ``algo`` and ``policy``
+    (``MultiInputPolicy``: the Dict observation; ``MlpPolicy``: the flattened one;
+    ``ppo-lag``: the same with a cost critic)."""
+    if policy not in POLICIES:
+        raise ValueError(f"policy must be one of {', '.join(POLICIES)}, got {policy!r}")
+    if algo == "ppo-lag":
+        from planners.rl.lagrangian import cost_policy
+
+        return cost_policy(policy)
+    return algo_class(algo).policy_aliases[policy]  # type: ignore[no-any-return]
+
+
+def _check_value(name: str, key: str, value: Any, annotation: Any) -> None:
+    fits = [_fits(value, arm) for arm in _arms(annotation)]
+    if fits and all(f is False for f in fits):
+        raise TypeError(
+            f"{name} must be {_expected(annotation)}, got {value!r} ({type(value).__name__})"
+        )
+    if isinstance(value, str) and key in _STRINGS and not _STRINGS[key][0](value):
+        raise ValueError(f"{name} must be {_STRINGS[key][1]}, got {value!r}")
+    if key == "train_freq" and isinstance(value, list | tuple) and len(value) == 2:
+        if isinstance(value[1], str) and value[1] not in _TRAIN_FREQ_UNITS:
+            units = " or ".join(repr(u) for u in _TRAIN_FREQ_UNITS)
+            raise ValueError(f"{name}: the unit must be {units}, got {value[1]!r}")
+
+
+def check_policy_kwargs(algo: str, policy: str, policy_kwargs: Mapping[str, Any] | None) -> None:
+    """Refuse ``policy_kwargs`` that the policy class :func:`train` builds
+    (:func:`policy_class`) would refuse: ``ValueError`` for a key its ``__init__`` does not
+    take (or one the algorithm passes itself), ``TypeError`` for a value that does not fit
+    the argument's annotation (``net_arch`` a list of integers or an object of them; a class
+    such as ``activation_fn`` cannot come from JSON)."""
+    if not policy_kwargs:
+        return
+    cls = policy_class(algo, policy)
+    params = _init_parameters(cls)
+    for key, value in policy_kwargs.items():
+        if key in _SET_BY_ALGO:
+            raise ValueError(f"policy_kwargs {key!r} is set by {_SET_BY_ALGO[key]}, not here")
+        if key not in params:
+            valid = ", ".join(sorted(k for k in params if k not in _SET_BY_ALGO))
+            raise ValueError(
+                f"unknown policy_kwargs key {key!r} for {algo}'s {policy} ({cls.__name__}); "
+                f"valid keys are: {valid}"
+            )
+        _check_value(f"policy_kwargs[{key!r}]", key, value, params[key].annotation)
+
+
+def check_hyperparameters(
+    algo: str, hyperparameters: Mapping[str, Any] | None, policy: str = "MultiInputPolicy"
+) -> None:
     """Refuse, before anything is built, hyperparameters that ``algo``'s class would refuse:
     ``ValueError`` for a key its ``__init__`` does not take (or one :func:`train` sets
     itself), ``TypeError`` for a value that does not fit the argument's annotation (numbers
     where SB3 takes numbers or schedules, integers where it takes integers, ...; a schedule
-    or a class cannot come from JSON). ``policy_kwargs`` must be a mapping; what is inside
-    it is the policy's to check."""
+    or a class cannot come from JSON), ``ValueError`` for a string SB3 does not document
+    (SAC's ``ent_coef`` takes a number, ``"auto"`` or ``"auto_0.1"``; ``target_entropy`` a
+    number or ``"auto"``; ``train_freq`` the units ``"step"`` and ``"episode"``). The keys
+    of ``policy_kwargs`` are checked against the policy class ``policy`` makes for ``algo``
+    (:func:`check_policy_kwargs`)."""
     if not hyperparameters:
         return
     if not isinstance(hyperparameters, Mapping):
@@ -284,15 +388,9 @@ def check_hyperparameters(algo: str, hyperparameters: Mapping[str, Any] | None) 
         if key not in params:
             valid = ", ".join(sorted(k for k in params if k not in _SET_BY_TRAIN))
             raise ValueError(f"unknown {algo} hyperparameter {key!r}; valid keys are: {valid}")
-        annotation = params[key].annotation
-        if key == "policy_kwargs":
-            annotation = dict
-        fits = [_fits(value, arm) for arm in _arms(annotation)]
-        if fits and all(f is False for f in fits):
-            raise TypeError(
-                f"hyperparameter {key!r} must be {_expected(annotation)}, got {value!r} "
-                f"({type(value).__name__})"
-            )
+        annotation = dict if key == "policy_kwargs" else params[key].annotation
+        _check_value(f"hyperparameter {key!r}", key, value, annotation)
+    check_policy_kwargs(algo, policy, hyperparameters.get("policy_kwargs"))
 
 
 def _versions() -> dict[str, str]:
@@ -354,7 +452,7 @@ def train(
         raise ValueError(f"algo must be one of {', '.join(RL_ALGOS)}, got {algo!r}")
     cfgs = env_configs(env_config)
     cls = algo_class(algo)
-    check_hyperparameters(algo, hyperparameters)  # before an env or a log folder is made
+    check_hyperparameters(algo, hyperparameters, policy)  # before an env or a log folder
     out = Path(out)
     if out.suffix != ".zip":
         out = out.with_suffix(".zip")
@@ -386,11 +484,7 @@ def train(
         from planners.rl.features import scaled_policy_kwargs
 
         policy_kwargs = {**scaled_policy_kwargs(env.observation_space), **policy_kwargs}
-    policy_name: Any = policy
-    if algo == "ppo-lag":
-        from planners.rl.lagrangian import cost_policy
-
-        policy_name = cost_policy(policy)
+    policy_name: Any = policy_class(algo, policy) if algo == "ppo-lag" else policy
     kwargs: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": tensorboard}
     model = cls(policy_name, env, policy_kwargs=policy_kwargs, **kwargs, **hp)
     t0 = time.perf_counter()

@@ -110,7 +110,7 @@ def test_an_existing_model_is_replaced_only_with_overwrite(
             train("ppo", LANE, 64, 1, tmp_path / "m.zip", **kw)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before
     (tmp_path / "m.zip").unlink()  # any one of the files counts
-    with pytest.raises(FileExistsError, match="m.json"):
+    with pytest.raises(FileExistsError, match=r"\(m\.json, m\.png, m\.monitor\)"):
         train("ppo", LANE, 64, 1, tmp_path / "m.zip", **kw)
     again = train("ppo", LANE, 64, 1, tmp_path / "m.zip", overwrite=True, **kw)
     assert again.record["seed"] == 1 and again.model_path.exists()
@@ -137,6 +137,29 @@ def test_bad_arguments_name_the_fix(tmp_path: Path) -> None:
         ("ppo", {"policy_kwargs": 3}, TypeError, "'policy_kwargs' must be a JSON object"),
         ("ppo-lag", {"cost_limit": "low"}, TypeError, "'cost_limit' must be a finite number"),
         ("sac", {"train_freq": "often"}, TypeError, "'train_freq' must be an integer or a list"),
+        ("sac", {"train_freq": [4, "steps"]}, ValueError, "unit must be 'step' or 'episode'"),
+        ("sac", {"ent_coef": "learn"}, ValueError, "'ent_coef' must be a number, 'auto' or"),
+        ("sac", {"ent_coef": "autox"}, ValueError, "'ent_coef' must be a number, 'auto' or"),
+        ("sac", {"ent_coef": "auto_x"}, ValueError, "'ent_coef' must be a number, 'auto' or"),
+        ("sac", {"ent_coef": "auto_-0.1"}, ValueError, "'ent_coef' must be a number, 'auto' or"),
+        ("sac", {"target_entropy": "high"}, ValueError, "'target_entropy' must be a number or"),
+        (
+            "ppo",
+            {"policy_kwargs": {"net_arhc": [64]}},
+            ValueError,
+            r"unknown policy_kwargs key 'net_arhc' for ppo's MultiInputPolicy "
+            r"\(MultiInputActorCriticPolicy\); valid keys are: activation_fn, ",
+        ),
+        (
+            "sac",
+            {"policy_kwargs": {"net_arch": {"pi": [64], "qf": "wide"}}},
+            TypeError,
+            r"policy_kwargs\['net_arch'\] must be a list of integers or a JSON object of lists",
+        ),
+        ("ppo", {"policy_kwargs": {"n_critics": 2}}, ValueError, "key 'n_critics' for ppo's"),
+        ("ppo-lag", {"policy_kwargs": {"bogus": 1}}, ValueError, r"\(CostMultiInputPolicy\)"),
+        ("sac", {"policy_kwargs": {"use_sde": True}}, ValueError, "set by the use_sde hyper"),
+        ("ppo", {"policy_kwargs": {"activation_fn": "nn.ReLU"}}, TypeError, "builds in Python"),
     ],
 )
 def test_bad_hyperparameters_are_refused_before_any_env_or_log_folder(
@@ -157,4 +180,27 @@ def test_the_default_and_json_shaped_hyperparameters_pass_the_check() -> None:
     for algo, hyperparameters in DEFAULT_HYPERPARAMETERS.items():
         check_hyperparameters(algo, hyperparameters)
     check_hyperparameters("sac", {"train_freq": [4, "step"], "ent_coef": "auto_0.1"})
+    check_hyperparameters("sac", {"ent_coef": "auto", "target_entropy": "auto"})
+    check_hyperparameters("sac", {"ent_coef": 0.05, "target_entropy": -1.5})
     check_hyperparameters("ppo", {"learning_rate": 1, "target_kl": None, "device": "cpu"})
+    kwargs = {"net_arch": [64], "ortho_init": False, "optimizer_kwargs": {"eps": 1e-5}}
+    check_hyperparameters("ppo", {"policy_kwargs": kwargs}, "MlpPolicy")
+    check_hyperparameters("sac", {"policy_kwargs": {"n_critics": 3, "net_arch": {"pi": [8]}}})
+    import torch
+
+    check_hyperparameters("ppo", {"policy_kwargs": {"activation_fn": torch.nn.Tanh}})
+
+
+def test_policy_kwargs_are_checked_against_the_policy_that_is_built() -> None:
+    from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
+    from stable_baselines3.sac.policies import MultiInputPolicy, SACPolicy
+
+    from planners.rl.lagrangian import CostMlpPolicy
+    from planners.rl.training import policy_class
+
+    assert policy_class("ppo") is MultiInputActorCriticPolicy
+    assert policy_class("ppo", "MlpPolicy") is ActorCriticPolicy
+    assert policy_class("sac") is MultiInputPolicy and policy_class("sac", "MlpPolicy") is SACPolicy
+    assert policy_class("ppo-lag", "MlpPolicy") is CostMlpPolicy
+    with pytest.raises(ValueError, match="policy must be one of"):
+        policy_class("ppo", "CnnPolicy")
