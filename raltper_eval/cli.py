@@ -420,11 +420,15 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _check_env_config(args.env, env_config, "--env-config")
     for cfg in eval_configs:
         _check_env_config(args.env, cfg, "--eval-env-config")
-    out = Path(args.out)
-    _check_out_file(out.with_suffix(".zip"))
-    from planners.rl.training import model_files  # imports neither SB3 nor torch
+    from planners.rl.training import model_files, model_zip_path  # import neither SB3 nor torch
 
-    existing = model_files(out)
+    out = Path(args.out)
+    try:
+        model = model_zip_path(out)
+    except ValueError as err:
+        raise UsageError(f"--out: {err}") from err
+    _check_out_file(model)
+    existing = model_files(model)
     if existing and not args.overwrite:
         names = ", ".join(p.name for p in existing)
         raise UsageError(

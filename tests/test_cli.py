@@ -352,6 +352,17 @@ def test_train_refuses_bad_hyperparams_before_building_anything(
     assert not list(tmp_path.iterdir())  # no model.monitor/
 
 
+def test_train_refuses_an_out_with_another_suffix(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import raltper_eval.agents as agents
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    assert main([*TRAIN, "--out", str(tmp_path / "ppo.seed0")]) == 2
+    _one_line_error(capsys, "--out:", "would be saved as", "ppo.seed0.zip", cmd="train")
+    assert not list(tmp_path.iterdir())
+
+
 def test_train_checks_sac_strings_and_the_chosen_policys_kwargs(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -42,6 +42,7 @@ __all__ = [
     "env_configs",
     "make_training_env",
     "model_files",
+    "model_zip_path",
     "monitor_dir",
     "policy_class",
     "train",
@@ -99,13 +100,29 @@ def monitor_dir(model_path: str | Path) -> Path:
     return Path(model_path).with_suffix(".monitor")
 
 
+def model_zip_path(out: str | Path) -> Path:
+    """The ``.zip`` a model trained for ``out`` is saved to: ``out`` itself, or ``out`` with
+    ``.zip`` added when it has no suffix. Another suffix (``ppo.seed0``) raises
+    ``ValueError``: its ``.zip`` would replace the suffix (``ppo.zip``, shared with
+    ``ppo.seed1``), and ``ppo:ppo.seed0`` loads ``ppo.zip``."""
+    out = Path(out)
+    if out.suffix == ".zip":
+        return out
+    if out.suffix:
+        raise ValueError(
+            f"a model path ends in .zip or has no suffix; {out} would be saved as "
+            f"{out.with_suffix('.zip')}: give {out}.zip"
+        )
+    return out.with_suffix(".zip")
+
+
 def model_files(model_path: str | Path) -> list[Path]:
     """The files of a trained model at ``model_path`` (``.zip`` added) that exist: the model,
     its ``.json`` record, its ``.png`` learning curve (``raltper train`` draws it) and its
     Monitor logs (:func:`monitor_dir`, when it holds a log). :func:`train` refuses to replace
     them unless ``overwrite=True``."""
     model = Path(model_path)
-    if model.suffix != ".zip":
+    if model.suffix != ".zip":  # no suffix (model_zip_path refuses another)
         model = model.with_suffix(".zip")
     found = [p for p in (model.with_suffix(s) for s in (".zip", ".json", ".png")) if p.exists()]
     logs = monitor_dir(model)
@@ -453,9 +470,7 @@ def train(
     cfgs = env_configs(env_config)
     cls = algo_class(algo)
     check_hyperparameters(algo, hyperparameters, policy)  # before an env or a log folder
-    out = Path(out)
-    if out.suffix != ".zip":
-        out = out.with_suffix(".zip")
+    out = model_zip_path(out)
     existing = model_files(out)
     if existing and not overwrite:
         names = ", ".join(p.name for p in existing)

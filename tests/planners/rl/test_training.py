@@ -118,6 +118,17 @@ def test_an_existing_model_is_replaced_only_with_overwrite(
     assert not (tmp_path / "m.png").exists()  # the old model's curve is not left beside it
 
 
+def test_a_model_path_with_another_suffix_is_refused(tmp_path: Path) -> None:
+    from planners.rl.training import model_zip_path
+
+    assert model_zip_path(tmp_path / "m") == tmp_path / "m.zip"
+    assert model_zip_path(tmp_path / "m.zip") == tmp_path / "m.zip"
+    # ppo.seed0 and ppo.seed1 were both saved as ppo.zip, the second replacing the first
+    with pytest.raises(ValueError, match=r"ppo\.seed0 would be saved as .*ppo\.zip: give .*"):
+        train("ppo", LANE, 10, 0, tmp_path / "ppo.seed0")
+    assert not list(tmp_path.iterdir())
+
+
 def test_bad_arguments_name_the_fix(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="algo must be one of"):
         train("td3", LANE, 10, 0, tmp_path / "x.zip")
