@@ -14,6 +14,7 @@ names the ``pip install`` that brings them when they are missing.
 from __future__ import annotations
 
 import json
+import re
 import zipfile
 from collections.abc import Mapping
 from importlib import resources
@@ -36,6 +37,7 @@ __all__ = [
     "record_of",
     "require_sb3",
     "saved_algo",
+    "zoo_params_dir",
 ]
 
 
@@ -166,12 +168,33 @@ def _record_observation(path: Path) -> dict[str, Any] | None:
     return dict(cfg.get("observation", {}))
 
 
+#: the models rl_zoo3 saves beside the final one (``--eval-freq``, ``--save-freq``)
+_ZOO_SIDE_MODELS = re.compile(r"best_model|rl_model_\d+_steps")
+
+
+def zoo_params_dir(path: str | Path) -> Path | None:
+    """The folder of rl_zoo3's ``config.yml`` (and ``vecnormalize.pkl``) for a model it
+    saved, or None: ``<run>/<env id>/`` beside the final ``<run>/<env id>.zip``, and the
+    same folder for the ``best_model.zip`` and ``rl_model_<n>_steps.zip`` of the run (the
+    run's only sub-folder with a ``config.yml``)."""
+    path = Path(path)
+    own = path.parent / path.stem
+    if (own / "config.yml").is_file():
+        return own
+    if _ZOO_SIDE_MODELS.fullmatch(path.stem) and path.parent.is_dir():
+        found = [d for d in path.parent.iterdir() if (d / "config.yml").is_file()]
+        if len(found) == 1:
+            return found[0]
+    return None
+
+
 def _zoo_observation(path: Path) -> dict[str, Any] | None:
     """The observation config in rl_zoo3's ``<model dir>/<env id>/config.yml`` (its
-    ``env_kwargs``), or None without one."""
-    conf = path.parent / path.stem / "config.yml"
-    if not conf.exists():
+    ``env_kwargs``; :func:`zoo_params_dir`), or None without one."""
+    params = zoo_params_dir(path)
+    if params is None:
         return None
+    conf = params / "config.yml"
     try:
         import yaml
     except ImportError:  # pragma: no cover - rl_zoo3 brings PyYAML

@@ -125,6 +125,27 @@ def test_the_observation_config_comes_from_the_record_else_from_the_model(
         assert observation_config(name, LANE) == {}
 
 
+def test_rl_zoo3s_best_model_and_checkpoints_read_the_runs_config(
+    tiny_models: dict[str, Path], tmp_path: Path
+) -> None:
+    """rl_zoo3 saves ``<run>/<env id>.zip``, ``<run>/best_model.zip`` (--eval-freq) and
+    ``<run>/rl_model_<n>_steps.zip`` (--save-freq) beside one ``<run>/<env id>/config.yml``;
+    the side models had fallen back to the saved space, which loses ``dynamic``."""
+    from collections import OrderedDict
+
+    import yaml
+
+    run = tmp_path / "logs" / "ppo" / f"{LANE}_1"
+    (run / LANE).mkdir(parents=True)
+    hyper = OrderedDict([("env_kwargs", {"config": {"observation": OBS}}), ("n_envs", 1)])
+    (run / LANE / "config.yml").write_text(yaml.dump(hyper))  # rl_zoo3 dumps an OrderedDict
+    for name in (f"{LANE}.zip", "best_model.zip", "rl_model_2000_steps.zip"):
+        shutil.copy(tiny_models["dict"], run / name)
+        assert observation_config(f"ppo:{run / name}", LANE) == OBS, name
+    shutil.copy(tiny_models["dict"], run / "mine.zip")  # not one of rl_zoo3's names
+    assert observation_config(f"ppo:{run / 'mine.zip'}", LANE) == {"ranges": 8, "max_range": 10.0}
+
+
 def test_a_layout_picks_its_own_shipped_model_where_one_ships(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
