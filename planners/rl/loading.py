@@ -37,6 +37,7 @@ __all__ = [
     "record_of",
     "require_sb3",
     "saved_algo",
+    "zoo_obs_normalizer",
     "zoo_params_dir",
 ]
 
@@ -188,6 +189,28 @@ def zoo_params_dir(path: str | Path) -> Path | None:
     return None
 
 
+def zoo_obs_normalizer(path: str | Path) -> Any | None:
+    """The ``VecNormalize`` rl_zoo3 saved for a model it trained with ``normalize: true``
+    (``vecnormalize.pkl`` in :func:`zoo_params_dir`), unpickled without a venv: its
+    ``normalize_obs`` turns an observation into what the model was trained on. None without
+    one."""
+    params = zoo_params_dir(path)
+    stats = None if params is None else params / "vecnormalize.pkl"
+    if stats is None or not stats.is_file():
+        return None
+    require_sb3()
+    import pickle
+
+    try:
+        with stats.open("rb") as handle:
+            normalizer = pickle.load(handle)  # the trust of the model file beside it
+    except Exception as err:
+        raise ValueError(f"{stats}: cannot read rl_zoo3's VecNormalize statistics ({err})") from err
+    if not callable(getattr(normalizer, "normalize_obs", None)):
+        raise ValueError(f"{stats} holds a {type(normalizer).__name__}, not a VecNormalize")
+    return normalizer
+
+
 def _zoo_observation(path: Path) -> dict[str, Any] | None:
     """The observation config in rl_zoo3's ``<model dir>/<env id>/config.yml`` (its
     ``env_kwargs``; :func:`zoo_params_dir`), or None without one."""
@@ -275,12 +298,21 @@ class SB3Policy:
     A ``MultiInputPolicy`` model gets the Dict observation with the keys it was trained on
     (the env may have more); a flattened (``MlpPolicy``) model gets the observation
     flattened with the env's space whose size matches (with or without the sensor keys).
+    ``obs_normalizer`` (a ``VecNormalize``; :meth:`from_env` takes rl_zoo3's
+    ``vecnormalize.pkl``, :func:`zoo_obs_normalizer`) normalises that input as in training.
     """
 
-    def __init__(self, model: Any, observation_space: gym.spaces.Dict, n_envs: int = 1) -> None:
+    def __init__(
+        self,
+        model: Any,
+        observation_space: gym.spaces.Dict,
+        n_envs: int = 1,
+        obs_normalizer: Any | None = None,
+    ) -> None:
         self.model = model
         self.observation_space = observation_space
         self.n_envs = n_envs
+        self.obs_normalizer = obs_normalizer
         self.last_info: list[dict[str, Any]] = [{} for _ in range(n_envs)]
         space = model.observation_space
         self._keys: list[str] | None = None
@@ -310,7 +342,8 @@ class SB3Policy:
         space = view.single_observation_space
         if not isinstance(space, gym.spaces.Dict):
             raise TypeError("SB3Policy expects an env with the Dict observation of raltper_gym")
-        return cls(load_agent(algo, path), space, view.num_envs)
+        model = load_agent(algo, path)
+        return cls(model, space, view.num_envs, zoo_obs_normalizer(_zip_path(path)))
 
     def reset(self) -> None:
         """Stateless (MLP policies); nothing to forget."""
@@ -331,6 +364,8 @@ class SB3Policy:
             assert self._flat is not None
             rows = [gym.spaces.flatten(self._flat, {k: o[k] for k in self._flat}) for o in per_env]
             model_obs = np.stack(rows) if batched else rows[0]  # type: ignore[arg-type]
+        if self.obs_normalizer is not None:
+            model_obs = self.obs_normalizer.normalize_obs(model_obs)
         action, _ = self.model.predict(model_obs, deterministic=deterministic)
         return np.asarray(action, dtype=np.float32), state
 

@@ -146,6 +146,37 @@ def test_rl_zoo3s_best_model_and_checkpoints_read_the_runs_config(
     assert observation_config(f"ppo:{run / 'mine.zip'}", LANE) == {"ranges": 8, "max_range": 10.0}
 
 
+def test_rl_zoo3s_vecnormalize_statistics_normalise_the_agents_input(tmp_path: Path) -> None:
+    """rl_zoo3 with ``normalize: true`` saves ``<run>/<env id>/vecnormalize.pkl``; the model
+    acts on normalised observations, and had been fed raw ones."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    run = tmp_path / "ppo" / f"{LANE}_1"
+    (run / LANE).mkdir(parents=True)
+    venv = make_vec_env(LANE, n_envs=1, seed=0, env_kwargs={"config": {"max_steps": 20}})
+    norm = VecNormalize(venv, norm_obs_keys=["ego", "goal", "obstacles"], norm_reward=False)
+    model = PPO("MultiInputPolicy", norm, n_steps=64, batch_size=64, n_epochs=1, seed=0)
+    model.learn(64)
+    model.save(run / f"{LANE}.zip")
+    norm.save(str(run / LANE / "vecnormalize.pkl"))
+    (run / LANE / "config.yml").write_text("!!python/object/apply:collections.OrderedDict\n- []\n")
+    env = _env()
+    policy = make_policy(f"ppo:{run / LANE}.zip", env)
+    assert policy.obs_normalizer is not None
+    obs, _ = env.reset(seed=3)
+    action, _ = policy.predict(obs)
+    trained_on = norm.normalize_obs({k: v[None] for k, v in obs.items()})
+    expected, _ = model.predict(trained_on, deterministic=True)
+    np.testing.assert_allclose(action, expected[0], rtol=1e-6)
+    raw, _ = model.predict(obs, deterministic=True)
+    assert not np.allclose(raw, expected[0])  # the raw input acts differently
+    (run / LANE / "vecnormalize.pkl").write_bytes(b"junk")
+    with pytest.raises(ValueError, match="cannot read rl_zoo3's VecNormalize statistics"):
+        make_policy(f"ppo:{run / LANE}.zip", env)
+
+
 def test_a_layout_picks_its_own_shipped_model_where_one_ships(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
