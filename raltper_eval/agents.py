@@ -30,6 +30,7 @@ __all__ = [
     "LearningCurve",
     "eval_seeds",
     "evaluate_agent",
+    "finished_episodes",
     "learning_curve",
     "plot_learning_curve",
     "record_evaluation",
@@ -180,9 +181,13 @@ def _truthy(text: str) -> float:
     return 1.0 if text.strip() in ("True", "true", "1", "1.0") else 0.0
 
 
-def learning_curve(monitor_dir: str | Path, bins: int = 40) -> LearningCurve:
-    """Bin the episodes of every ``*.monitor.csv`` in ``monitor_dir``, ordered by their end
-    time, by the cumulative env steps at their end."""
+def finished_episodes(monitor_dir: str | Path) -> int:
+    """How many episodes the ``*.monitor.csv`` logs in ``monitor_dir`` hold (0 without any:
+    a run shorter than one episode)."""
+    return len(_monitor_rows(monitor_dir)) if any(Path(monitor_dir).glob("*.monitor.csv")) else 0
+
+
+def _monitor_rows(monitor_dir: str | Path) -> list[tuple[float, float, int, float, float]]:
     files = sorted(Path(monitor_dir).glob("*.monitor.csv"))
     if not files:
         raise FileNotFoundError(f"no *.monitor.csv files in {monitor_dir}")
@@ -200,6 +205,13 @@ def learning_curve(monitor_dir: str | Path, bins: int = 40) -> LearningCurve:
                     _truthy(r.get("collision", "")),
                 )
             )
+    return rows
+
+
+def learning_curve(monitor_dir: str | Path, bins: int = 40) -> LearningCurve:
+    """Bin the episodes of every ``*.monitor.csv`` in ``monitor_dir``, ordered by their end
+    time, by the cumulative env steps at their end."""
+    rows = _monitor_rows(monitor_dir)
     if not rows:
         raise ValueError(f"the Monitor logs in {monitor_dir} hold no finished episode")
     rows.sort(key=lambda x: x[0])
@@ -261,15 +273,20 @@ def train_and_record(
 ) -> Any:
     """:func:`planners.rl.train`, then the learning curve (``<model>.png`` and the record's
     ``learning_curve``) and (``evaluate``) :func:`record_evaluation`; returns the
-    ``TrainResult`` with the final record and ``curve_path``."""
+    ``TrainResult`` with the final record and ``curve_path``. A run in which no training
+    episode finished has no curve (``learning_curve`` is ``[]``, ``curve_path`` None) and is
+    evaluated all the same."""
     from planners.rl import train
 
     result = train(algo, env_id, timesteps, seed, out, **train_kwargs)
-    curve = learning_curve(result.monitor_dir)
-    title = f"{algo} on {env_id}: {int(timesteps)} steps, seed {int(seed)}"
-    result.curve_path = plot_learning_curve(curve, result.model_path.with_suffix(".png"), title)
     record = json.loads(result.record_path.read_text())
-    record["learning_curve"] = curve.as_records()
+    record["learning_curve"] = []
+    if finished_episodes(result.monitor_dir):
+        curve = learning_curve(result.monitor_dir)
+        title = f"{algo} on {env_id}: {int(timesteps)} steps, seed {int(seed)}"
+        png = result.model_path.with_suffix(".png")
+        result.curve_path = plot_learning_curve(curve, png, title)
+        record["learning_curve"] = curve.as_records()
     result.record_path.write_text(json.dumps(record, indent=2, default=str))
     result.record = record
     if evaluate:

@@ -477,7 +477,13 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
         )
     for label, e in result.record.get("evaluations", {}).items():
         print(f"{label}: success {e['success_rate']:.2f}, collision {e['collision_rate']:.2f}")
-    print(f"saved {result.model_path}, {result.record_path} and {result.curve_path}")
+    if result.curve_path is None:
+        print(
+            f"saved {result.model_path} and {result.record_path} (no learning curve: no training "
+            f"episode finished in {args.timesteps} steps)"
+        )
+    else:
+        print(f"saved {result.model_path}, {result.record_path} and {result.curve_path}")
     return 0
 
 

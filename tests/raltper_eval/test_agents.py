@@ -241,3 +241,19 @@ def test_the_study_table_figure_and_merged_parts(tmp_path: Path) -> None:
     c = run_study(tmp_path / "c", 1, 1, policies=["random"], settings=settings)
     with pytest.raises(ValueError, match="different seeds"):
         merge_results(a, c)
+
+
+def test_a_run_shorter_than_an_episode_is_saved_and_evaluated_without_a_curve(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "short.zip"
+    hp = '{"n_steps": 8, "batch_size": 8, "n_epochs": 1}'
+    argv = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "8", "--n-envs", "1"]
+    argv += ["--hyperparams", hp, "--eval-episodes", "1", "--no-progress", "--out", str(out)]
+    argv += ["--env-config", '{"max_steps": 30}', "--eval-env-config", '{"max_steps": 5}']
+    assert main(argv) == 0, capsys.readouterr().err  # it had failed after training
+    assert "no learning curve: no training episode finished in 8 steps" in capsys.readouterr().out
+    record = json.loads(out.with_suffix(".json").read_text())
+    assert record["learning_curve"] == [] and record["evaluation"]["seeds"] == [1000]
+    assert not out.with_suffix(".png").exists()
