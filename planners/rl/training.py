@@ -380,6 +380,31 @@ def check_policy_kwargs(algo: str, policy: str, policy_kwargs: Mapping[str, Any]
                 f"valid keys are: {valid}"
             )
         _check_value(f"policy_kwargs[{key!r}]", key, value, params[key].annotation)
+    extractor_kwargs = policy_kwargs.get("features_extractor_kwargs")
+    if extractor_kwargs:
+        extractor = policy_kwargs.get("features_extractor_class")
+        if extractor is None and policy == "MultiInputPolicy":
+            from planners.rl.features import ScaledCombinedExtractor
+
+            extractor = ScaledCombinedExtractor  # train's, unless another class is given
+        elif extractor is None:
+            extractor = params["features_extractor_class"].default
+        if isinstance(extractor, type):
+            _check_extractor_kwargs(extractor, extractor_kwargs)
+
+
+def _check_extractor_kwargs(extractor: type, kwargs: Mapping[str, Any]) -> None:
+    params = _init_parameters(extractor)
+    params.pop("observation_space", None)  # the policy passes it
+    for key, value in kwargs.items():
+        if key not in params:
+            valid = ", ".join(sorted(params)) or "none"
+            raise ValueError(
+                f"unknown policy_kwargs['features_extractor_kwargs'] key {key!r} for "
+                f"{extractor.__name__}; valid keys are: {valid}"
+            )
+        name = f"policy_kwargs['features_extractor_kwargs'][{key!r}]"
+        _check_value(name, key, value, params[key].annotation)
 
 
 def check_hyperparameters(
@@ -498,7 +523,14 @@ def train(
     if policy == "MultiInputPolicy":
         from planners.rl.features import scaled_policy_kwargs
 
-        policy_kwargs = {**scaled_policy_kwargs(env.observation_space), **policy_kwargs}
+        scaled = scaled_policy_kwargs(env.observation_space)
+        if "features_extractor_class" not in policy_kwargs:  # the scales, unless replaced
+            extra = policy_kwargs.get("features_extractor_kwargs") or {}
+            policy_kwargs["features_extractor_kwargs"] = {
+                **scaled["features_extractor_kwargs"],
+                **extra,
+            }
+        policy_kwargs = {**scaled, **policy_kwargs}
     policy_name: Any = policy_class(algo, policy) if algo == "ppo-lag" else policy
     kwargs: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": tensorboard}
     model = cls(policy_name, env, policy_kwargs=policy_kwargs, **kwargs, **hp)

@@ -171,6 +171,12 @@ def test_bad_arguments_name_the_fix(tmp_path: Path) -> None:
         ("ppo-lag", {"policy_kwargs": {"bogus": 1}}, ValueError, r"\(CostMultiInputPolicy\)"),
         ("sac", {"policy_kwargs": {"use_sde": True}}, ValueError, "set by the use_sde hyper"),
         ("ppo", {"policy_kwargs": {"activation_fn": "nn.ReLU"}}, TypeError, "builds in Python"),
+        (  # train's extractor scales the keys: it had failed with a TypeError after the env
+            "ppo",
+            {"policy_kwargs": {"features_extractor_kwargs": {"cnn_output_dim": 64}}},
+            ValueError,
+            "key 'cnn_output_dim' for ScaledCombinedExtractor; valid keys are: scales",
+        ),
     ],
 )
 def test_bad_hyperparameters_are_refused_before_any_env_or_log_folder(
