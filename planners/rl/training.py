@@ -18,6 +18,7 @@ import inspect
 import json
 import math
 import platform
+import shutil
 import sys
 import time
 import types
@@ -533,7 +534,14 @@ def train(
         policy_kwargs = {**scaled, **policy_kwargs}
     policy_name: Any = policy_class(algo, policy) if algo == "ppo-lag" else policy
     kwargs: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": tensorboard}
-    model = cls(policy_name, env, policy_kwargs=policy_kwargs, **kwargs, **hp)
+    try:
+        model = cls(policy_name, env, policy_kwargs=policy_kwargs, **kwargs, **hp)
+    except BaseException as err:  # nothing trained: no Monitor logs left to block a rerun
+        env.close()
+        shutil.rmtree(logs, ignore_errors=True)
+        if isinstance(err, AssertionError):  # SB3 checks some combinations with assert
+            raise ValueError(f"{cls.__name__} refused the hyperparameters: {err}") from err
+        raise
     t0 = time.perf_counter()
     try:
         import rich  # noqa: F401

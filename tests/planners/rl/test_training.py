@@ -118,6 +118,14 @@ def test_an_existing_model_is_replaced_only_with_overwrite(
     assert not (tmp_path / "m.png").exists()  # the old model's curve is not left beside it
 
 
+def test_a_model_sb3_refuses_leaves_no_logs_that_block_a_rerun(tmp_path: Path) -> None:
+    kw = {"env_config": {"max_steps": 10}, "progress_bar": False}
+    with pytest.raises(ValueError, match="PPO refused the hyperparameters: `batch_size` must"):
+        train("ppo", LANE, 64, 0, tmp_path / "m.zip", hyperparameters={"batch_size": 1}, **kw)
+    assert not list(tmp_path.iterdir())  # its m.monitor/ had made the rerun need overwrite
+    train("ppo", LANE, 64, 0, tmp_path / "m.zip", hyperparameters=TINY_PPO, **kw)
+
+
 def test_a_model_path_with_another_suffix_is_refused(tmp_path: Path) -> None:
     from planners.rl.training import model_zip_path
 
