@@ -28,6 +28,7 @@ from raltper_eval.summary import policy_summary
 __all__ = [
     "EVAL_SEEDS",
     "LearningCurve",
+    "check_training_seeds",
     "eval_seeds",
     "evaluate_agent",
     "finished_episodes",
@@ -51,6 +52,20 @@ def eval_seeds(n: int) -> tuple[int, ...]:
     if int(n) < 1:
         raise ValueError(f"the evaluation needs at least one seed, got {n}")
     return tuple(range(FIRST_EVAL_SEED, FIRST_EVAL_SEED + int(n)))
+
+
+def check_training_seeds(seed: int, n_envs: int, seeds: Sequence[int]) -> None:
+    """``ValueError`` when a training env would reset with an evaluation seed: env ``i``
+    starts from seed ``seed + i``, so an evaluation on ``seeds`` would replay its first world."""
+    train_seeds = range(int(seed), int(seed) + int(n_envs))
+    shared = sorted(set(train_seeds) & {int(s) for s in seeds})
+    if shared:
+        raise ValueError(
+            f"seed {seed} with {n_envs} env(s) resets the training envs with seeds "
+            f"{train_seeds[0]}..{train_seeds[-1]}, and the evaluation uses {shared[0]} "
+            f"(seeds {min(seeds)}..{max(seeds)}): choose a seed below "
+            f"{min(seeds) - int(n_envs) + 1} or above {max(seeds)}"
+        )
 
 
 def setting_label(env_config: Mapping[str, Any] | None) -> str:
@@ -278,6 +293,8 @@ def train_and_record(
     evaluated all the same."""
     from planners.rl import train
 
+    if evaluate:
+        check_training_seeds(seed, int(train_kwargs.get("n_envs", 1)), seeds)
     result = train(algo, env_id, timesteps, seed, out, **train_kwargs)
     record = json.loads(result.record_path.read_text())
     record["learning_curve"] = []

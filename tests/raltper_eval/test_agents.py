@@ -257,3 +257,24 @@ def test_a_run_shorter_than_an_episode_is_saved_and_evaluated_without_a_curve(
     record = json.loads(out.with_suffix(".json").read_text())
     assert record["learning_curve"] == [] and record["evaluation"]["seeds"] == [1000]
     assert not out.with_suffix(".png").exists()
+
+
+def test_training_seeds_that_are_evaluation_seeds_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import raltper_eval.agents as agents
+    from raltper_eval.agents import check_training_seeds, train_and_record
+
+    check_training_seeds(992, 8, EVAL_SEEDS)  # 992..999
+    check_training_seeds(1100, 8, EVAL_SEEDS)
+    with pytest.raises(ValueError, match=r"seeds 993\.\.1000, and the evaluation uses 1000"):
+        check_training_seeds(993, 8, EVAL_SEEDS)
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "8", "--seed", "1005"]
+    assert main([*argv, "--eval-episodes", "10", "--out", str(tmp_path / "m.zip")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--seed: seed 1005 with 8 env(s)" in err
+    assert "choose a seed below 993 or above 1009" in err
+    with pytest.raises(ValueError, match="the evaluation uses 1000"):
+        train_and_record("ppo", LANE, 8, 1000, tmp_path / "m.zip", seeds=(1000,))
+    assert not list(tmp_path.iterdir())
