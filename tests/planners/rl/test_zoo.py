@@ -3,6 +3,7 @@ runs what it saved."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -95,3 +96,28 @@ def test_rl_zoo3_trains_2000_steps_and_raltper_evaluates_the_model(
     summary = json.loads((out / "summary.json").read_text())
     (entry,) = summary["policies"].values()
     assert summary["episodes"] == 2 and entry["n"] == 2 and entry["errors"] == 0
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_the_eval_env_kwargs_give_rl_zoo3s_evaluation_env_the_files_env_kwargs(
+    algo: str,
+) -> None:
+    """rl_zoo3 2.9 makes its --eval-freq env without the file's env_kwargs (no ranges:
+    KeyError 'goal_ego' at the first evaluation); the documented --eval-env-kwargs fix it."""
+    from rl_zoo3.utils import StoreDict
+
+    from planners.rl.zoo import zoo_eval_env_kwargs
+
+    conf = yaml.safe_load(zoo_hyperparams_path(algo).read_text())
+    for env_id in IDS:
+        flag, *values = zoo_eval_env_kwargs(algo, env_id)
+        parsed = argparse.Namespace()
+        StoreDict(["--eval-env-kwargs"], "eval_env_kwargs", nargs="+")(None, parsed, values)
+        assert flag == "--eval-env-kwargs"
+        assert parsed.eval_env_kwargs == conf[env_id]["env_kwargs"]
+    documented = zoo_eval_env_kwargs(algo, "RaltperLane-v0")[1]
+    root = Path(__file__).resolve().parents[3]
+    assert f'--eval-env-kwargs "{documented}"' in zoo_hyperparams_path(algo).read_text()
+    assert f'--eval-env-kwargs "{documented}"' in (root / "README.md").read_text()
+    with pytest.raises(ValueError, match="no entry for 'RaltperParking-v0'"):
+        zoo_eval_env_kwargs(algo, "RaltperParking-v0")
