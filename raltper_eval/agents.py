@@ -28,6 +28,7 @@ from raltper_eval.summary import policy_summary
 __all__ = [
     "EVAL_SEEDS",
     "LearningCurve",
+    "check_eval_env_configs",
     "check_training_seeds",
     "eval_seeds",
     "evaluate_agent",
@@ -66,6 +67,41 @@ def check_training_seeds(seed: int, n_envs: int, seeds: Sequence[int]) -> None:
             f"(seeds {min(seeds)}..{max(seeds)}): choose a seed below "
             f"{min(seeds) - int(n_envs) + 1} or above {max(seeds)}"
         )
+
+
+def check_eval_env_configs(
+    env_id: str,
+    env_config: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None,
+    eval_env_configs: Sequence[Mapping[str, Any]],
+) -> None:
+    """``ValueError``, before training, for an evaluation setting the agent trained with
+    ``env_config`` could not run in: one whose ``config["observation"]`` sets a value the
+    training config sets otherwise (the rollout adds the agent's keys and refuses a clash),
+    or whose observation differs in a key's shape or in ``max_range`` (a loaded model
+    refuses those); probe envs of both are made, no episode is run."""
+    from planners.rl.loading import _check_keys
+    from planners.rl.training import env_configs
+    from raltper_eval.rollout import make_env
+
+    train_cfg = env_configs(env_config)[0]
+    needs = dict(train_cfg.get("observation") or {})
+    train_space = None
+    for cfg in eval_env_configs:
+        given = dict(cfg.get("observation") or {})
+        clash = [k for k, v in needs.items() if k in given and given[k] != v]
+        if clash:
+            parts = ", ".join(f"{k}={given[k]!r} (trained with {needs[k]!r})" for k in clash)
+            raise ValueError(
+                f"{json.dumps(dict(cfg))} sets config['observation'] {parts}; the agent's "
+                "observation keys are added to every evaluation setting"
+            )
+        if train_space is None:
+            train_space = make_env(env_id, train_cfg).observation_space
+        space = make_env(env_id, {**cfg, "observation": {**given, **needs}}).observation_space
+        try:
+            _check_keys(train_space, space)
+        except ValueError as err:
+            raise ValueError(f"{json.dumps(dict(cfg))}: {err}") from err
 
 
 def setting_label(env_config: Mapping[str, Any] | None) -> str:
@@ -295,6 +331,7 @@ def train_and_record(
 
     if evaluate:
         check_training_seeds(seed, int(train_kwargs.get("n_envs", 1)), seeds)
+        check_eval_env_configs(env_id, train_kwargs.get("env_config"), eval_env_configs)
     result = train(algo, env_id, timesteps, seed, out, **train_kwargs)
     record = json.loads(result.record_path.read_text())
     record["learning_curve"] = []

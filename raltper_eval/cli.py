@@ -437,13 +437,22 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
         )
     try:
         from planners.rl.training import check_hyperparameters
-        from raltper_eval.agents import check_training_seeds, eval_seeds, train_and_record
+        from raltper_eval.agents import (
+            check_eval_env_configs,
+            check_training_seeds,
+            eval_seeds,
+            train_and_record,
+        )
     except ImportError as err:
         raise UsageError(str(err)) from err
     try:
         check_training_seeds(args.seed, args.n_envs, eval_seeds(args.eval_episodes))
     except ValueError as err:
         raise UsageError(f"--seed: {err}") from err
+    try:
+        check_eval_env_configs(args.env, env_config, eval_configs)
+    except ValueError as err:
+        raise UsageError(f"--eval-env-config: {err}") from err
     try:
         check_hyperparameters(args.algo, hyperparams, args.policy)
     except (TypeError, ValueError) as err:

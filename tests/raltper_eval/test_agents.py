@@ -278,3 +278,33 @@ def test_training_seeds_that_are_evaluation_seeds_are_refused(
     with pytest.raises(ValueError, match="the evaluation uses 1000"):
         train_and_record("ppo", LANE, 8, 1000, tmp_path / "m.zip", seeds=(1000,))
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("eval_config", "fragment"),
+    [
+        ('{"observation": {"ranges": 4}}', "sets config['observation'] ranges=4 (trained with 8)"),
+        ('{"observation": {"max_range": 5.0}}', "this env clips them at 5 m"),
+    ],
+)
+def test_an_evaluation_setting_the_agent_cannot_run_in_is_refused_before_training(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    eval_config: str,
+    fragment: str,
+) -> None:
+    """It had trained, saved the model, then failed in the evaluation with exit 2."""
+    import raltper_eval.agents as agents
+    from raltper_eval.agents import check_eval_env_configs
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "8", "--no-progress"]
+    argv += ["--env-config", '{"observation": {"ranges": 8}}', "--eval-env-config", eval_config]
+    assert main([*argv, "--out", str(tmp_path / "m.zip")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--eval-env-config:" in err and fragment in err
+    assert not list(tmp_path.iterdir())
+    trained = {"observation": {"ranges": 8}}
+    check_eval_env_configs(LANE, trained, [{"max_steps": 5}, {"observation": {"dynamic": True}}])
+    check_eval_env_configs(LANE, None, [{"observation": {"ranges": 4}}])  # keys it ignores
