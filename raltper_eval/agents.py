@@ -173,7 +173,8 @@ def record_evaluation(
     callback: Callback | None = None,
 ) -> dict[str, Any]:
     """Evaluate a saved model on ``seeds`` of the plain env (``evaluation``) and of each
-    extra setting (``evaluations[label]``) and store the results in its JSON record."""
+    extra setting (``evaluations[label]``) and store the results in its JSON record,
+    replacing those of an earlier evaluation."""
     record_path = Path(model_path).with_suffix(".json")
     record = json.loads(record_path.read_text()) if record_path.exists() else {}
     total = len(seeds) * (1 + len(eval_env_configs))
@@ -190,6 +191,7 @@ def record_evaluation(
         extra[setting_label(cfg)] = evaluate_agent(
             algo, model_path, env_id, seeds, env_config=cfg, callback=step
         )
+    record.pop("evaluations", None)  # an earlier call's settings, on its seeds
     if extra:
         record["evaluations"] = extra
     record_path.write_text(json.dumps(record, indent=2, default=str))

@@ -308,3 +308,23 @@ def test_an_evaluation_setting_the_agent_cannot_run_in_is_refused_before_trainin
     trained = {"observation": {"ranges": 8}}
     check_eval_env_configs(LANE, trained, [{"max_steps": 5}, {"observation": {"dynamic": True}}])
     check_eval_env_configs(LANE, None, [{"observation": {"ranges": 4}}])  # keys it ignores
+
+
+def test_a_new_evaluation_replaces_the_settings_of_the_earlier_one(
+    tiny: dict[str, Path], tmp_path: Path
+) -> None:
+    import shutil
+
+    from raltper_eval.agents import record_evaluation
+
+    model = tmp_path / "m.zip"
+    shutil.copy(tiny["dict"], model)
+    shutil.copy(tiny["dict"].with_suffix(".json"), model.with_suffix(".json"))
+    first = record_evaluation(
+        model, LANE, "ppo", seeds=(1000,), eval_env_configs=[{"max_steps": 3}]
+    )
+    assert list(first["evaluations"]) == ["max_steps=3"]
+    again = record_evaluation(model, LANE, "ppo", seeds=(1001,))
+    assert again["evaluation"]["seeds"] == [1001]
+    assert "evaluations" not in again  # the max_steps=3 entry was of seed 1000, kept stale
+    assert "evaluations" not in json.loads(model.with_suffix(".json").read_text())
