@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from raltper_eval.rollout import run_episode
@@ -98,6 +99,8 @@ def check_eval_env_configs(
         if train_space is None:
             train_space = make_env(env_id, train_cfg).observation_space
         space = make_env(env_id, {**cfg, "observation": {**given, **needs}}).observation_space
+        if not isinstance(train_space, gym.spaces.Dict) or not isinstance(space, gym.spaces.Dict):
+            continue  # not a raltper_gym observation: the evaluation reports it
         try:
             _check_keys(train_space, space)
         except ValueError as err:
