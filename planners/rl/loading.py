@@ -248,7 +248,8 @@ def observation_config(
 ) -> dict[str, Any]:
     """The ``config["observation"]`` entries the policy ``name`` needs on ``env_id``: an
     agent's (its JSON record's env config; for an rl_zoo3 model the ``env_kwargs`` of the
-    ``config.yml`` rl_zoo3 saved beside it; else what its saved Dict observation space says:
+    ``config.yml`` rl_zoo3 saved beside it; else the config :func:`planners.rl.train` saves
+    in the zip; else what its saved Dict observation space says:
     the number of ``ranges`` and their ``max_range``); ``{}`` for every other policy and for
     a model that cannot be read (loading it then names the problem). ``env_config`` picks
     the shipped model of a layout (:func:`pretrained_path`)."""
@@ -263,9 +264,13 @@ def observation_config(
         if found is not None:
             return found
     try:
-        space = _saved_data(path).get("observation_space")
+        data = _saved_data(path)
     except (ValueError, ImportError):
         return {}
+    saved = data.get("raltper_observation")  # planners.rl.train saves it in the zip
+    if isinstance(saved, dict):
+        return dict(saved)
+    space = data.get("observation_space")
     if isinstance(space, gym.spaces.Dict) and RANGES in space.spaces:
         box = space[RANGES]
         if isinstance(box, gym.spaces.Box):

@@ -552,6 +552,9 @@ def train(
         bar = False
     model.learn(total_timesteps=int(timesteps), progress_bar=bar)
     wall = time.perf_counter() - t0
+    # the observation config inside the zip too: a model copied without its record still
+    # says which sensor it needs (dynamic=True is not in its saved space)
+    model.raltper_observation = dict(cfgs[0].get("observation") or {})
     model.save(out)
     env.close()
     record: dict[str, Any] = {

@@ -118,16 +118,19 @@ def test_the_observation_config_comes_from_the_record_else_from_the_model(
     assert observation_config(f"ppo:{tiny_models['dict']}", LANE) == OBS
     assert observation_config(f"shielded:ppo:{tiny_models['dict']}", LANE) == OBS
     assert observation_config(f"ppo:{tiny_models['flat']}", LANE) == {}
-    bare = tmp_path / "bare.zip"  # no JSON record beside it (e.g. an rl_zoo3 model)
-    shutil.copy(tiny_models["dict"], bare)
+    copied = tmp_path / "copied.zip"  # no JSON record beside it: the zip says it too
+    shutil.copy(tiny_models["dict"], copied)
+    assert observation_config(f"ppo:{copied}", LANE) == OBS  # had lost dynamic=True
+    from stable_baselines3 import PPO
+
+    bare = tmp_path / "bare.zip"  # a model of plain SB3: what its saved space says
+    PPO("MultiInputPolicy", _env({"observation": OBS}), n_steps=8, batch_size=8).save(bare)
     assert observation_config(f"ppo:{bare}", LANE) == {"ranges": 8, "max_range": 10.0}
     for name in ("raltper", "astar", "random", "nominal", f"ppo:{tmp_path / 'none.zip'}"):
         assert observation_config(name, LANE) == {}
 
 
-def test_rl_zoo3s_best_model_and_checkpoints_read_the_runs_config(
-    tiny_models: dict[str, Path], tmp_path: Path
-) -> None:
+def test_rl_zoo3s_best_model_and_checkpoints_read_the_runs_config(tmp_path: Path) -> None:
     """rl_zoo3 saves ``<run>/<env id>.zip``, ``<run>/best_model.zip`` (--eval-freq) and
     ``<run>/rl_model_<n>_steps.zip`` (--save-freq) beside one ``<run>/<env id>/config.yml``;
     the side models had fallen back to the saved space, which loses ``dynamic``."""
@@ -139,10 +142,14 @@ def test_rl_zoo3s_best_model_and_checkpoints_read_the_runs_config(
     (run / LANE).mkdir(parents=True)
     hyper = OrderedDict([("env_kwargs", {"config": {"observation": OBS}}), ("n_envs", 1)])
     (run / LANE / "config.yml").write_text(yaml.dump(hyper))  # rl_zoo3 dumps an OrderedDict
+    from stable_baselines3 import PPO
+
+    zoo_model = tmp_path / "zoo.zip"  # a model of plain SB3, as rl_zoo3 saves them
+    PPO("MultiInputPolicy", _env({"observation": OBS}), n_steps=8, batch_size=8).save(zoo_model)
     for name in (f"{LANE}.zip", "best_model.zip", "rl_model_2000_steps.zip"):
-        shutil.copy(tiny_models["dict"], run / name)
+        shutil.copy(zoo_model, run / name)
         assert observation_config(f"ppo:{run / name}", LANE) == OBS, name
-    shutil.copy(tiny_models["dict"], run / "mine.zip")  # not one of rl_zoo3's names
+    shutil.copy(zoo_model, run / "mine.zip")  # not one of rl_zoo3's names: its saved space
     assert observation_config(f"ppo:{run / 'mine.zip'}", LANE) == {"ranges": 8, "max_range": 10.0}
 
 
