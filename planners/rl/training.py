@@ -479,8 +479,9 @@ def train(
 
     ``hyperparameters`` override :data:`DEFAULT_HYPERPARAMETERS` key by key
     (``policy_kwargs`` too), checked first (:func:`check_hyperparameters`). The record holds
-    the exact command, seed, timesteps, wall time, package versions, the policy, ``n_envs``,
-    the hyperparameters and the env config.
+    the exact command, seed, timesteps (and ``trained_timesteps``, the env steps SB3 ran:
+    whole rollouts, more than ``timesteps`` when one rollout is longer), wall time, package
+    versions, the policy, ``n_envs``, the hyperparameters and the env config.
     (``raltper train`` adds the metrics of deterministic rollouts with
     ``raltper_eval.agents``; the planners do not depend on the evaluation.)
 
@@ -561,6 +562,8 @@ def train(
         "algo": algo,
         "env": env_id,
         "timesteps": int(timesteps),
+        # what SB3 ran: whole rollouts (PPO: n_steps * n_envs), so at least one of them
+        "trained_timesteps": int(model.num_timesteps),
         "seed": int(seed),
         "command": command if command is not None else sys.argv,
         "wall_time_s": round(wall, 1),

@@ -22,6 +22,7 @@ def test_the_record_holds_what_reproduces_the_run(tiny_models: dict[str, Path]) 
     record = json.loads(tiny_models["dict"].with_suffix(".json").read_text())
     assert record["algo"] == "ppo" and record["env"] == LANE and record["seed"] == 0
     assert record["timesteps"] == 64 and record["policy"] == "MultiInputPolicy"
+    assert record["trained_timesteps"] == 64
     assert record["env_config"] == {"max_steps": 20, "observation": OBS}
     hp = record["hyperparameters"]
     assert hp["n_steps"] == 64 and hp["n_epochs"] == 1 and hp["gamma"] == 0.99
@@ -112,7 +113,8 @@ def test_an_existing_model_is_replaced_only_with_overwrite(
     (tmp_path / "m.zip").unlink()  # any one of the files counts
     with pytest.raises(FileExistsError, match=r"\(m\.json, m\.png, m\.monitor\)"):
         train("ppo", LANE, 64, 1, tmp_path / "m.zip", **kw)
-    again = train("ppo", LANE, 64, 1, tmp_path / "m.zip", overwrite=True, **kw)
+    again = train("ppo", LANE, 10, 1, tmp_path / "m.zip", overwrite=True, **kw)
+    assert again.record["timesteps"] == 10 and again.record["trained_timesteps"] == 64
     assert again.record["seed"] == 1 and again.model_path.exists()
     assert json.loads((tmp_path / "m.json").read_text())["seed"] == 1
     assert not (tmp_path / "m.png").exists()  # the old model's curve is not left beside it
