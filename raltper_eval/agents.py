@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from raltper_eval.rollout import run_episode
@@ -28,8 +29,11 @@ from raltper_eval.summary import policy_summary
 __all__ = [
     "EVAL_SEEDS",
     "LearningCurve",
+    "check_eval_env_configs",
+    "check_training_seeds",
     "eval_seeds",
     "evaluate_agent",
+    "finished_episodes",
     "learning_curve",
     "plot_learning_curve",
     "record_evaluation",
@@ -50,6 +54,57 @@ def eval_seeds(n: int) -> tuple[int, ...]:
     if int(n) < 1:
         raise ValueError(f"the evaluation needs at least one seed, got {n}")
     return tuple(range(FIRST_EVAL_SEED, FIRST_EVAL_SEED + int(n)))
+
+
+def check_training_seeds(seed: int, n_envs: int, seeds: Sequence[int]) -> None:
+    """``ValueError`` when a training env would reset with an evaluation seed: env ``i``
+    starts from seed ``seed + i``, so an evaluation on ``seeds`` would replay its first world."""
+    train_seeds = range(int(seed), int(seed) + int(n_envs))
+    shared = sorted(set(train_seeds) & {int(s) for s in seeds})
+    if shared:
+        raise ValueError(
+            f"seed {seed} with {n_envs} env(s) resets the training envs with seeds "
+            f"{train_seeds[0]}..{train_seeds[-1]}, and the evaluation uses {shared[0]} "
+            f"(seeds {min(seeds)}..{max(seeds)}): choose a seed below "
+            f"{min(seeds) - int(n_envs) + 1} or above {max(seeds)}"
+        )
+
+
+def check_eval_env_configs(
+    env_id: str,
+    env_config: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None,
+    eval_env_configs: Sequence[Mapping[str, Any]],
+) -> None:
+    """``ValueError``, before training, for an evaluation setting the agent trained with
+    ``env_config`` could not run in: one whose ``config["observation"]`` sets a value the
+    training config sets otherwise (the rollout adds the agent's keys and refuses a clash),
+    or whose observation differs in a key's shape or in ``max_range`` (a loaded model
+    refuses those); probe envs of both are made, no episode is run."""
+    from planners.rl.loading import _check_keys
+    from planners.rl.training import env_configs
+    from raltper_eval.rollout import make_env
+
+    train_cfg = env_configs(env_config)[0]
+    needs = dict(train_cfg.get("observation") or {})
+    train_space = None
+    for cfg in eval_env_configs:
+        given = dict(cfg.get("observation") or {})
+        clash = [k for k, v in needs.items() if k in given and given[k] != v]
+        if clash:
+            parts = ", ".join(f"{k}={given[k]!r} (trained with {needs[k]!r})" for k in clash)
+            raise ValueError(
+                f"{json.dumps(dict(cfg))} sets config['observation'] {parts}; the agent's "
+                "observation keys are added to every evaluation setting"
+            )
+        if train_space is None:
+            train_space = make_env(env_id, train_cfg).observation_space
+        space = make_env(env_id, {**cfg, "observation": {**given, **needs}}).observation_space
+        if not isinstance(train_space, gym.spaces.Dict) or not isinstance(space, gym.spaces.Dict):
+            continue  # not a raltper_gym observation: the evaluation reports it
+        try:
+            _check_keys(train_space, space)
+        except ValueError as err:
+            raise ValueError(f"{json.dumps(dict(cfg))}: {err}") from err
 
 
 def setting_label(env_config: Mapping[str, Any] | None) -> str:
@@ -121,7 +176,8 @@ def record_evaluation(
     callback: Callback | None = None,
 ) -> dict[str, Any]:
     """Evaluate a saved model on ``seeds`` of the plain env (``evaluation``) and of each
-    extra setting (``evaluations[label]``) and store the results in its JSON record."""
+    extra setting (``evaluations[label]``) and store the results in its JSON record,
+    replacing those of an earlier evaluation."""
     record_path = Path(model_path).with_suffix(".json")
     record = json.loads(record_path.read_text()) if record_path.exists() else {}
     total = len(seeds) * (1 + len(eval_env_configs))
@@ -138,6 +194,7 @@ def record_evaluation(
         extra[setting_label(cfg)] = evaluate_agent(
             algo, model_path, env_id, seeds, env_config=cfg, callback=step
         )
+    record.pop("evaluations", None)  # an earlier call's settings, on its seeds
     if extra:
         record["evaluations"] = extra
     record_path.write_text(json.dumps(record, indent=2, default=str))
@@ -180,9 +237,13 @@ def _truthy(text: str) -> float:
     return 1.0 if text.strip() in ("True", "true", "1", "1.0") else 0.0
 
 
-def learning_curve(monitor_dir: str | Path, bins: int = 40) -> LearningCurve:
-    """Bin the episodes of every ``*.monitor.csv`` in ``monitor_dir``, ordered by their end
-    time, by the cumulative env steps at their end."""
+def finished_episodes(monitor_dir: str | Path) -> int:
+    """How many episodes the ``*.monitor.csv`` logs in ``monitor_dir`` hold (0 without any:
+    a run shorter than one episode)."""
+    return len(_monitor_rows(monitor_dir)) if any(Path(monitor_dir).glob("*.monitor.csv")) else 0
+
+
+def _monitor_rows(monitor_dir: str | Path) -> list[tuple[float, float, int, float, float]]:
     files = sorted(Path(monitor_dir).glob("*.monitor.csv"))
     if not files:
         raise FileNotFoundError(f"no *.monitor.csv files in {monitor_dir}")
@@ -200,6 +261,13 @@ def learning_curve(monitor_dir: str | Path, bins: int = 40) -> LearningCurve:
                     _truthy(r.get("collision", "")),
                 )
             )
+    return rows
+
+
+def learning_curve(monitor_dir: str | Path, bins: int = 40) -> LearningCurve:
+    """Bin the episodes of every ``*.monitor.csv`` in ``monitor_dir``, ordered by their end
+    time, by the cumulative env steps at their end."""
+    rows = _monitor_rows(monitor_dir)
     if not rows:
         raise ValueError(f"the Monitor logs in {monitor_dir} hold no finished episode")
     rows.sort(key=lambda x: x[0])
@@ -261,15 +329,23 @@ def train_and_record(
 ) -> Any:
     """:func:`planners.rl.train`, then the learning curve (``<model>.png`` and the record's
     ``learning_curve``) and (``evaluate``) :func:`record_evaluation`; returns the
-    ``TrainResult`` with the final record and ``curve_path``."""
+    ``TrainResult`` with the final record and ``curve_path``. A run in which no training
+    episode finished has no curve (``learning_curve`` is ``[]``, ``curve_path`` None) and is
+    evaluated all the same."""
     from planners.rl import train
 
+    if evaluate:
+        check_training_seeds(seed, int(train_kwargs.get("n_envs", 1)), seeds)
+        check_eval_env_configs(env_id, train_kwargs.get("env_config"), eval_env_configs)
     result = train(algo, env_id, timesteps, seed, out, **train_kwargs)
-    curve = learning_curve(result.monitor_dir)
-    title = f"{algo} on {env_id}: {int(timesteps)} steps, seed {int(seed)}"
-    result.curve_path = plot_learning_curve(curve, result.model_path.with_suffix(".png"), title)
     record = json.loads(result.record_path.read_text())
-    record["learning_curve"] = curve.as_records()
+    record["learning_curve"] = []
+    if finished_episodes(result.monitor_dir):
+        curve = learning_curve(result.monitor_dir)
+        title = f"{algo} on {env_id}: {int(timesteps)} steps, seed {int(seed)}"
+        png = result.model_path.with_suffix(".png")
+        result.curve_path = plot_learning_curve(curve, png, title)
+        record["learning_curve"] = curve.as_records()
     result.record_path.write_text(json.dumps(record, indent=2, default=str))
     result.record = record
     if evaluate:

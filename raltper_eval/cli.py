@@ -269,16 +269,6 @@ def _check_out_file(path: Path) -> None:
         raise UsageError(f"--out {path}: cannot write in {folder} ({err.strerror or err})") from err
 
 
-def _model_files(model: Path) -> list[Path]:
-    """The files ``raltper train`` writes for ``model`` (``.zip``) that exist already: the
-    model, its ``.json`` record, its ``.png`` learning curve and its Monitor logs."""
-    found = [p for p in (model.with_suffix(s) for s in (".zip", ".json", ".png")) if p.exists()]
-    logs = model.with_suffix(".monitor")
-    if logs.is_dir() and any(logs.glob("*.monitor.csv")):
-        found.append(logs)
-    return found
-
-
 def env_descriptions() -> dict[str, str]:
     """Registered ``Raltper*`` ids -> one line: the first paragraph of the env module's
     docstring (without its ``ID:`` prefix), else the first prose paragraph of the env class's
@@ -430,9 +420,15 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
     _check_env_config(args.env, env_config, "--env-config")
     for cfg in eval_configs:
         _check_env_config(args.env, cfg, "--eval-env-config")
+    from planners.rl.training import model_files, model_zip_path  # import neither SB3 nor torch
+
     out = Path(args.out)
-    _check_out_file(out.with_suffix(".zip"))
-    existing = _model_files(out.with_suffix(".zip"))
+    try:
+        model = model_zip_path(out)
+    except ValueError as err:
+        raise UsageError(f"--out: {err}") from err
+    _check_out_file(model)
+    existing = model_files(model)
     if existing and not args.overwrite:
         names = ", ".join(p.name for p in existing)
         raise UsageError(
@@ -441,11 +437,24 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
         )
     try:
         from planners.rl.training import check_hyperparameters
-        from raltper_eval.agents import eval_seeds, train_and_record
+        from raltper_eval.agents import (
+            check_eval_env_configs,
+            check_training_seeds,
+            eval_seeds,
+            train_and_record,
+        )
     except ImportError as err:
         raise UsageError(str(err)) from err
     try:
-        check_hyperparameters(args.algo, hyperparams)
+        check_training_seeds(args.seed, args.n_envs, eval_seeds(args.eval_episodes))
+    except ValueError as err:
+        raise UsageError(f"--seed: {err}") from err
+    try:
+        check_eval_env_configs(args.env, env_config, eval_configs)
+    except ValueError as err:
+        raise UsageError(f"--eval-env-config: {err}") from err
+    try:
+        check_hyperparameters(args.algo, hyperparams, args.policy)
     except (TypeError, ValueError) as err:
         raise UsageError(f"--hyperparams: {err}") from err
     from raltper_eval.progress import Progress
@@ -471,6 +480,7 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
             progress_bar=not args.no_progress,
             torch_threads=args.threads,
             command=["raltper", *argv],
+            overwrite=args.overwrite,
         )
     ev = result.record.get("evaluation", {})
     if ev:
@@ -480,7 +490,13 @@ def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
         )
     for label, e in result.record.get("evaluations", {}).items():
         print(f"{label}: success {e['success_rate']:.2f}, collision {e['collision_rate']:.2f}")
-    print(f"saved {result.model_path}, {result.record_path} and {result.curve_path}")
+    if result.curve_path is None:
+        print(
+            f"saved {result.model_path} and {result.record_path} (no learning curve: no training "
+            f"episode finished in {args.timesteps} steps)"
+        )
+    else:
+        print(f"saved {result.model_path}, {result.record_path} and {result.curve_path}")
     return 0
 
 

@@ -14,6 +14,7 @@ names the ``pip install`` that brings them when they are missing.
 from __future__ import annotations
 
 import json
+import re
 import zipfile
 from collections.abc import Mapping
 from importlib import resources
@@ -36,6 +37,8 @@ __all__ = [
     "record_of",
     "require_sb3",
     "saved_algo",
+    "zoo_obs_normalizer",
+    "zoo_params_dir",
 ]
 
 
@@ -166,12 +169,55 @@ def _record_observation(path: Path) -> dict[str, Any] | None:
     return dict(cfg.get("observation", {}))
 
 
+#: the models rl_zoo3 saves beside the final one (``--eval-freq``, ``--save-freq``)
+_ZOO_SIDE_MODELS = re.compile(r"best_model|rl_model_\d+_steps")
+
+
+def zoo_params_dir(path: str | Path) -> Path | None:
+    """The folder of rl_zoo3's ``config.yml`` (and ``vecnormalize.pkl``) for a model it
+    saved, or None: ``<run>/<env id>/`` beside the final ``<run>/<env id>.zip``, and the
+    same folder for the ``best_model.zip`` and ``rl_model_<n>_steps.zip`` of the run (the
+    run's only sub-folder with a ``config.yml``)."""
+    path = Path(path)
+    own = path.parent / path.stem
+    if (own / "config.yml").is_file():
+        return own
+    if _ZOO_SIDE_MODELS.fullmatch(path.stem) and path.parent.is_dir():
+        found = [d for d in path.parent.iterdir() if (d / "config.yml").is_file()]
+        if len(found) == 1:
+            return found[0]
+    return None
+
+
+def zoo_obs_normalizer(path: str | Path) -> Any | None:
+    """The ``VecNormalize`` rl_zoo3 saved for a model it trained with ``normalize: true``
+    (``vecnormalize.pkl`` in :func:`zoo_params_dir`), unpickled without a venv: its
+    ``normalize_obs`` turns an observation into what the model was trained on. None without
+    one."""
+    params = zoo_params_dir(path)
+    stats = None if params is None else params / "vecnormalize.pkl"
+    if stats is None or not stats.is_file():
+        return None
+    require_sb3()
+    import pickle
+
+    try:
+        with stats.open("rb") as handle:
+            normalizer = pickle.load(handle)  # the trust of the model file beside it
+    except Exception as err:
+        raise ValueError(f"{stats}: cannot read rl_zoo3's VecNormalize statistics ({err})") from err
+    if not callable(getattr(normalizer, "normalize_obs", None)):
+        raise ValueError(f"{stats} holds a {type(normalizer).__name__}, not a VecNormalize")
+    return normalizer
+
+
 def _zoo_observation(path: Path) -> dict[str, Any] | None:
     """The observation config in rl_zoo3's ``<model dir>/<env id>/config.yml`` (its
-    ``env_kwargs``), or None without one."""
-    conf = path.parent / path.stem / "config.yml"
-    if not conf.exists():
+    ``env_kwargs``; :func:`zoo_params_dir`), or None without one."""
+    params = zoo_params_dir(path)
+    if params is None:
         return None
+    conf = params / "config.yml"
     try:
         import yaml
     except ImportError:  # pragma: no cover - rl_zoo3 brings PyYAML
@@ -202,7 +248,8 @@ def observation_config(
 ) -> dict[str, Any]:
     """The ``config["observation"]`` entries the policy ``name`` needs on ``env_id``: an
     agent's (its JSON record's env config; for an rl_zoo3 model the ``env_kwargs`` of the
-    ``config.yml`` rl_zoo3 saved beside it; else what its saved Dict observation space says:
+    ``config.yml`` rl_zoo3 saved beside it; else the config :func:`planners.rl.train` saves
+    in the zip; else what its saved Dict observation space says:
     the number of ``ranges`` and their ``max_range``); ``{}`` for every other policy and for
     a model that cannot be read (loading it then names the problem). ``env_config`` picks
     the shipped model of a layout (:func:`pretrained_path`)."""
@@ -217,9 +264,13 @@ def observation_config(
         if found is not None:
             return found
     try:
-        space = _saved_data(path).get("observation_space")
+        data = _saved_data(path)
     except (ValueError, ImportError):
         return {}
+    saved = data.get("raltper_observation")  # planners.rl.train saves it in the zip
+    if isinstance(saved, dict):
+        return dict(saved)
+    space = data.get("observation_space")
     if isinstance(space, gym.spaces.Dict) and RANGES in space.spaces:
         box = space[RANGES]
         if isinstance(box, gym.spaces.Box):
@@ -252,12 +303,21 @@ class SB3Policy:
     A ``MultiInputPolicy`` model gets the Dict observation with the keys it was trained on
     (the env may have more); a flattened (``MlpPolicy``) model gets the observation
     flattened with the env's space whose size matches (with or without the sensor keys).
+    ``obs_normalizer`` (a ``VecNormalize``; :meth:`from_env` takes rl_zoo3's
+    ``vecnormalize.pkl``, :func:`zoo_obs_normalizer`) normalises that input as in training.
     """
 
-    def __init__(self, model: Any, observation_space: gym.spaces.Dict, n_envs: int = 1) -> None:
+    def __init__(
+        self,
+        model: Any,
+        observation_space: gym.spaces.Dict,
+        n_envs: int = 1,
+        obs_normalizer: Any | None = None,
+    ) -> None:
         self.model = model
         self.observation_space = observation_space
         self.n_envs = n_envs
+        self.obs_normalizer = obs_normalizer
         self.last_info: list[dict[str, Any]] = [{} for _ in range(n_envs)]
         space = model.observation_space
         self._keys: list[str] | None = None
@@ -287,7 +347,8 @@ class SB3Policy:
         space = view.single_observation_space
         if not isinstance(space, gym.spaces.Dict):
             raise TypeError("SB3Policy expects an env with the Dict observation of raltper_gym")
-        return cls(load_agent(algo, path), space, view.num_envs)
+        model = load_agent(algo, path)
+        return cls(model, space, view.num_envs, zoo_obs_normalizer(_zip_path(path)))
 
     def reset(self) -> None:
         """Stateless (MLP policies); nothing to forget."""
@@ -308,6 +369,8 @@ class SB3Policy:
             assert self._flat is not None
             rows = [gym.spaces.flatten(self._flat, {k: o[k] for k in self._flat}) for o in per_env]
             model_obs = np.stack(rows) if batched else rows[0]  # type: ignore[arg-type]
+        if self.obs_normalizer is not None:
+            model_obs = self.obs_normalizer.normalize_obs(model_obs)
         action, _ = self.model.predict(model_obs, deterministic=deterministic)
         return np.asarray(action, dtype=np.float32), state
 

@@ -18,6 +18,7 @@ import inspect
 import json
 import math
 import platform
+import shutil
 import sys
 import time
 import types
@@ -38,9 +39,13 @@ __all__ = [
     "POLICIES",
     "TrainResult",
     "check_hyperparameters",
+    "check_policy_kwargs",
     "env_configs",
     "make_training_env",
+    "model_files",
+    "model_zip_path",
     "monitor_dir",
+    "policy_class",
     "train",
 ]
 
@@ -94,6 +99,37 @@ class TrainResult:
 def monitor_dir(model_path: str | Path) -> Path:
     """The folder of a model's Monitor logs: ``<model without .zip>.monitor``."""
     return Path(model_path).with_suffix(".monitor")
+
+
+def model_zip_path(out: str | Path) -> Path:
+    """The ``.zip`` a model trained for ``out`` is saved to: ``out`` itself, or ``out`` with
+    ``.zip`` added when it has no suffix. Another suffix (``ppo.seed0``) raises
+    ``ValueError``: its ``.zip`` would replace the suffix (``ppo.zip``, shared with
+    ``ppo.seed1``), and ``ppo:ppo.seed0`` loads ``ppo.zip``."""
+    out = Path(out)
+    if out.suffix == ".zip":
+        return out
+    if out.suffix:
+        raise ValueError(
+            f"a model path ends in .zip or has no suffix; {out} would be saved as "
+            f"{out.with_suffix('.zip')}: give {out}.zip"
+        )
+    return out.with_suffix(".zip")
+
+
+def model_files(model_path: str | Path) -> list[Path]:
+    """The files of a trained model at ``model_path`` (``.zip`` added) that exist: the model,
+    its ``.json`` record, its ``.png`` learning curve (``raltper train`` draws it) and its
+    Monitor logs (:func:`monitor_dir`, when it holds a log). :func:`train` refuses to replace
+    them unless ``overwrite=True``."""
+    model = Path(model_path)
+    if model.suffix != ".zip":  # no suffix (model_zip_path refuses another)
+        model = model.with_suffix(".zip")
+    found = [p for p in (model.with_suffix(s) for s in (".zip", ".json", ".png")) if p.exists()]
+    logs = monitor_dir(model)
+    if logs.is_dir() and any(logs.glob("*.monitor.csv")):
+        found.append(logs)
+    return found
 
 
 def env_configs(env_config: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None) -> list[dict]:
@@ -220,12 +256,18 @@ def _fits(value: Any, arm: Any) -> bool | None:
         return isinstance(value, str)
     origin = typing.get_origin(arm) or arm
     if origin in (dict, Mapping):
-        return isinstance(value, Mapping)
+        args = typing.get_args(arm)
+        if not isinstance(value, Mapping):
+            return False
+        return not args or all(_fits(v, args[1]) is not False for v in value.values())
     if origin is tuple:
         items = typing.get_args(arm)
         if not isinstance(value, list | tuple) or (items and len(value) != len(items)):
             return False
         return all(_fits(v, a) is not False for v, a in zip(value, items, strict=False))
+    if origin is list:  # e.g. a policy's net_arch: list[int] | dict[str, list[int]]
+        (item,) = typing.get_args(arm) or (Any,)
+        return isinstance(value, list) and all(_fits(v, item) is not False for v in value)
     if isinstance(origin, type):
         return isinstance(value, origin)  # callables (schedules), classes: not from JSON
     return None
@@ -243,20 +285,141 @@ def _expected(annotation: Any) -> str:
         elif arm in _WORDS:
             words.append(_WORDS[arm])
         elif origin in (dict, Mapping):
-            words.append("a JSON object")
+            args = typing.get_args(arm)
+            inner = _plural(args[1]) if args and args[1] is not Any else "values"
+            words.append("a JSON object" + (f" of {inner}" if inner != "values" else ""))
+        elif origin is list:
+            args = typing.get_args(arm)
+            words.append(f"a list of {_plural(args[0])}" if args else "a list")
         elif origin is tuple:
             inner = ", ".join(_WORDS.get(a, "a value") for a in typing.get_args(arm))
             words.append(f"a list [{inner}]")
     return " or ".join(dict.fromkeys(words)) or "a value SB3 builds in Python (not JSON)"
 
 
-def check_hyperparameters(algo: str, hyperparameters: Mapping[str, Any] | None) -> None:
+def _plural(annotation: Any) -> str:
+    if typing.get_origin(annotation) is list and typing.get_args(annotation):
+        return f"lists of {_plural(typing.get_args(annotation)[0])}"
+    words = {bool: "booleans", int: "integers", float: "finite numbers", str: "strings"}
+    return words.get(annotation, "values")
+
+
+#: policy ``__init__`` arguments the SB3 algorithm passes itself, and what sets each
+_SET_BY_ALGO = {
+    "observation_space": "the env",
+    "action_space": "the env",
+    "lr_schedule": "the learning_rate hyperparameter",
+    "use_sde": "the use_sde hyperparameter",
+}
+
+
+def _auto_coefficient(text: str) -> bool:
+    """``"auto"`` or ``"auto_<initial value > 0>"`` (SAC's ``ent_coef``)."""
+    if text == "auto":
+        return True
+    head, _, number = text.partition("_")
+    try:
+        return head == "auto" and math.isfinite(float(number)) and float(number) > 0
+    except ValueError:
+        return False
+
+
+#: the strings SB3 documents for arguments that take a number or a string: the check on the
+#: string, and the words of the error
+_STRINGS: Mapping[str, tuple[typing.Callable[[str], bool], str]] = {
+    "ent_coef": (_auto_coefficient, "a number, 'auto' or 'auto_<initial value > 0>'"),
+    "target_entropy": (lambda text: text == "auto", "a number or 'auto'"),
+}
+#: the units of ``train_freq=[n, unit]`` (SB3's ``TrainFrequencyUnit``)
+_TRAIN_FREQ_UNITS = ("step", "episode")
+
+
+def policy_class(algo: str, policy: str = "MultiInputPolicy") -> type:
+    """The SB3 policy class that :func:`train` builds for ``algo`` and ``policy``
+    (``MultiInputPolicy``: the Dict observation; ``MlpPolicy``: the flattened one;
+    ``ppo-lag``: the same with a cost critic)."""
+    if policy not in POLICIES:
+        raise ValueError(f"policy must be one of {', '.join(POLICIES)}, got {policy!r}")
+    if algo == "ppo-lag":
+        from planners.rl.lagrangian import cost_policy
+
+        return cost_policy(policy)
+    return algo_class(algo).policy_aliases[policy]  # type: ignore[no-any-return]
+
+
+def _check_value(name: str, key: str, value: Any, annotation: Any) -> None:
+    fits = [_fits(value, arm) for arm in _arms(annotation)]
+    if fits and all(f is False for f in fits):
+        raise TypeError(
+            f"{name} must be {_expected(annotation)}, got {value!r} ({type(value).__name__})"
+        )
+    if isinstance(value, str) and key in _STRINGS and not _STRINGS[key][0](value):
+        raise ValueError(f"{name} must be {_STRINGS[key][1]}, got {value!r}")
+    if key == "train_freq" and isinstance(value, list | tuple) and len(value) == 2:
+        if isinstance(value[1], str) and value[1] not in _TRAIN_FREQ_UNITS:
+            units = " or ".join(repr(u) for u in _TRAIN_FREQ_UNITS)
+            raise ValueError(f"{name}: the unit must be {units}, got {value[1]!r}")
+
+
+def check_policy_kwargs(algo: str, policy: str, policy_kwargs: Mapping[str, Any] | None) -> None:
+    """Refuse ``policy_kwargs`` that the policy class :func:`train` builds
+    (:func:`policy_class`) would refuse: ``ValueError`` for a key its ``__init__`` does not
+    take (or one the algorithm passes itself), ``TypeError`` for a value that does not fit
+    the argument's annotation (``net_arch`` a list of integers or an object of them; a class
+    such as ``activation_fn`` cannot come from JSON)."""
+    if not policy_kwargs:
+        return
+    cls = policy_class(algo, policy)
+    params = _init_parameters(cls)
+    for key, value in policy_kwargs.items():
+        if key in _SET_BY_ALGO:
+            raise ValueError(f"policy_kwargs {key!r} is set by {_SET_BY_ALGO[key]}, not here")
+        if key not in params:
+            valid = ", ".join(sorted(k for k in params if k not in _SET_BY_ALGO))
+            raise ValueError(
+                f"unknown policy_kwargs key {key!r} for {algo}'s {policy} ({cls.__name__}); "
+                f"valid keys are: {valid}"
+            )
+        _check_value(f"policy_kwargs[{key!r}]", key, value, params[key].annotation)
+    extractor_kwargs = policy_kwargs.get("features_extractor_kwargs")
+    if extractor_kwargs:
+        extractor = policy_kwargs.get("features_extractor_class")
+        if extractor is None and policy == "MultiInputPolicy":
+            from planners.rl.features import ScaledCombinedExtractor
+
+            extractor = ScaledCombinedExtractor  # train's, unless another class is given
+        elif extractor is None:
+            extractor = params["features_extractor_class"].default
+        if isinstance(extractor, type):
+            _check_extractor_kwargs(extractor, extractor_kwargs)
+
+
+def _check_extractor_kwargs(extractor: type, kwargs: Mapping[str, Any]) -> None:
+    params = _init_parameters(extractor)
+    params.pop("observation_space", None)  # the policy passes it
+    for key, value in kwargs.items():
+        if key not in params:
+            valid = ", ".join(sorted(params)) or "none"
+            raise ValueError(
+                f"unknown policy_kwargs['features_extractor_kwargs'] key {key!r} for "
+                f"{extractor.__name__}; valid keys are: {valid}"
+            )
+        name = f"policy_kwargs['features_extractor_kwargs'][{key!r}]"
+        _check_value(name, key, value, params[key].annotation)
+
+
+def check_hyperparameters(
+    algo: str, hyperparameters: Mapping[str, Any] | None, policy: str = "MultiInputPolicy"
+) -> None:
     """Refuse, before anything is built, hyperparameters that ``algo``'s class would refuse:
     ``ValueError`` for a key its ``__init__`` does not take (or one :func:`train` sets
     itself), ``TypeError`` for a value that does not fit the argument's annotation (numbers
     where SB3 takes numbers or schedules, integers where it takes integers, ...; a schedule
-    or a class cannot come from JSON). ``policy_kwargs`` must be a mapping; what is inside
-    it is the policy's to check."""
+    or a class cannot come from JSON), ``ValueError`` for a string SB3 does not document
+    (SAC's ``ent_coef`` takes a number, ``"auto"`` or ``"auto_0.1"``; ``target_entropy`` a
+    number or ``"auto"``; ``train_freq`` the units ``"step"`` and ``"episode"``). The keys
+    of ``policy_kwargs`` are checked against the policy class ``policy`` makes for ``algo``
+    (:func:`check_policy_kwargs`)."""
     if not hyperparameters:
         return
     if not isinstance(hyperparameters, Mapping):
@@ -268,15 +431,9 @@ def check_hyperparameters(algo: str, hyperparameters: Mapping[str, Any] | None) 
         if key not in params:
             valid = ", ".join(sorted(k for k in params if k not in _SET_BY_TRAIN))
             raise ValueError(f"unknown {algo} hyperparameter {key!r}; valid keys are: {valid}")
-        annotation = params[key].annotation
-        if key == "policy_kwargs":
-            annotation = dict
-        fits = [_fits(value, arm) for arm in _arms(annotation)]
-        if fits and all(f is False for f in fits):
-            raise TypeError(
-                f"hyperparameter {key!r} must be {_expected(annotation)}, got {value!r} "
-                f"({type(value).__name__})"
-            )
+        annotation = dict if key == "policy_kwargs" else params[key].annotation
+        _check_value(f"hyperparameter {key!r}", key, value, annotation)
+    check_policy_kwargs(algo, policy, hyperparameters.get("policy_kwargs"))
 
 
 def _versions() -> dict[str, str]:
@@ -315,16 +472,23 @@ def train(
     progress_bar: bool = True,
     torch_threads: int = 1,
     command: list[str] | None = None,
+    overwrite: bool = False,
 ) -> TrainResult:
     """Train ``algo`` (``ppo``, ``sac``, ``ppo-lag``) on ``env_id`` and save ``out``
     (``.zip``), ``out.json`` (the record) and the Monitor logs (:func:`monitor_dir`).
 
     ``hyperparameters`` override :data:`DEFAULT_HYPERPARAMETERS` key by key
     (``policy_kwargs`` too), checked first (:func:`check_hyperparameters`). The record holds
-    the exact command, seed, timesteps, wall time, package versions, the policy, ``n_envs``,
-    the hyperparameters and the env config.
+    the exact command, seed, timesteps (and ``trained_timesteps``, the env steps SB3 ran:
+    whole rollouts, more than ``timesteps`` when one rollout is longer), wall time, package
+    versions, the policy, ``n_envs``, the hyperparameters and the env config.
     (``raltper train`` adds the metrics of deterministic rollouts with
     ``raltper_eval.agents``; the planners do not depend on the evaluation.)
+
+    A model already at ``out`` (any of :func:`model_files`: ``.zip``, ``.json``, ``.png`` or
+    Monitor logs) raises ``FileExistsError`` before any env is built, unless
+    ``overwrite=True``, which replaces them (the stale ``.png`` is removed; ``raltper
+    train`` draws the new curve).
     """
     if int(timesteps) < 1:
         raise ValueError(f"timesteps must be >= 1, got {timesteps}")
@@ -332,17 +496,23 @@ def train(
         raise ValueError(f"algo must be one of {', '.join(RL_ALGOS)}, got {algo!r}")
     cfgs = env_configs(env_config)
     cls = algo_class(algo)
-    check_hyperparameters(algo, hyperparameters)  # before an env or a log folder is made
+    check_hyperparameters(algo, hyperparameters, policy)  # before an env or a log folder
+    out = model_zip_path(out)
+    existing = model_files(out)
+    if existing and not overwrite:
+        names = ", ".join(p.name for p in existing)
+        raise FileExistsError(
+            f"{out} holds a trained model already ({names}); pass overwrite=True to replace "
+            "it, or choose a new path"
+        )
     import torch
 
     torch.set_num_threads(int(torch_threads))
     from stable_baselines3.common.utils import set_random_seed
 
     set_random_seed(seed)
-    out = Path(out)
-    if out.suffix != ".zip":
-        out = out.with_suffix(".zip")
     out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".png").unlink(missing_ok=True)  # the old model's curve (overwrite=True)
     logs = monitor_dir(out)
     env = make_training_env(env_id, cfgs, n_envs=n_envs, policy=policy, log_dir=logs)
     hp: dict[str, Any] = copy.deepcopy(dict(DEFAULT_HYPERPARAMETERS[algo]))
@@ -355,14 +525,24 @@ def train(
     if policy == "MultiInputPolicy":
         from planners.rl.features import scaled_policy_kwargs
 
-        policy_kwargs = {**scaled_policy_kwargs(env.observation_space), **policy_kwargs}
-    policy_name: Any = policy
-    if algo == "ppo-lag":
-        from planners.rl.lagrangian import cost_policy
-
-        policy_name = cost_policy(policy)
+        scaled = scaled_policy_kwargs(env.observation_space)
+        if "features_extractor_class" not in policy_kwargs:  # the scales, unless replaced
+            extra = policy_kwargs.get("features_extractor_kwargs") or {}
+            policy_kwargs["features_extractor_kwargs"] = {
+                **scaled["features_extractor_kwargs"],
+                **extra,
+            }
+        policy_kwargs = {**scaled, **policy_kwargs}
+    policy_name: Any = policy_class(algo, policy) if algo == "ppo-lag" else policy
     kwargs: dict[str, Any] = {"seed": seed, "verbose": 0, "tensorboard_log": tensorboard}
-    model = cls(policy_name, env, policy_kwargs=policy_kwargs, **kwargs, **hp)
+    try:
+        model = cls(policy_name, env, policy_kwargs=policy_kwargs, **kwargs, **hp)
+    except BaseException as err:  # nothing trained: no Monitor logs left to block a rerun
+        env.close()
+        shutil.rmtree(logs, ignore_errors=True)
+        if isinstance(err, AssertionError):  # SB3 checks some combinations with assert
+            raise ValueError(f"{cls.__name__} refused the hyperparameters: {err}") from err
+        raise
     t0 = time.perf_counter()
     try:
         import rich  # noqa: F401
@@ -373,12 +553,17 @@ def train(
         bar = False
     model.learn(total_timesteps=int(timesteps), progress_bar=bar)
     wall = time.perf_counter() - t0
+    # the observation config inside the zip too: a model copied without its record still
+    # says which sensor it needs (dynamic=True is not in its saved space)
+    model.raltper_observation = dict(cfgs[0].get("observation") or {})
     model.save(out)
     env.close()
     record: dict[str, Any] = {
         "algo": algo,
         "env": env_id,
         "timesteps": int(timesteps),
+        # what SB3 ran: whole rollouts (PPO: n_steps * n_envs), so at least one of them
+        "trained_timesteps": int(model.num_timesteps),
         "seed": int(seed),
         "command": command if command is not None else sys.argv,
         "wall_time_s": round(wall, 1),

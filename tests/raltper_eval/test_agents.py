@@ -241,3 +241,90 @@ def test_the_study_table_figure_and_merged_parts(tmp_path: Path) -> None:
     c = run_study(tmp_path / "c", 1, 1, policies=["random"], settings=settings)
     with pytest.raises(ValueError, match="different seeds"):
         merge_results(a, c)
+
+
+def test_a_run_shorter_than_an_episode_is_saved_and_evaluated_without_a_curve(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "short.zip"
+    hp = '{"n_steps": 8, "batch_size": 8, "n_epochs": 1}'
+    argv = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "8", "--n-envs", "1"]
+    argv += ["--hyperparams", hp, "--eval-episodes", "1", "--no-progress", "--out", str(out)]
+    argv += ["--env-config", '{"max_steps": 30}', "--eval-env-config", '{"max_steps": 5}']
+    assert main(argv) == 0, capsys.readouterr().err  # it had failed after training
+    assert "no learning curve: no training episode finished in 8 steps" in capsys.readouterr().out
+    record = json.loads(out.with_suffix(".json").read_text())
+    assert record["learning_curve"] == [] and record["evaluation"]["seeds"] == [1000]
+    assert not out.with_suffix(".png").exists()
+
+
+def test_training_seeds_that_are_evaluation_seeds_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import raltper_eval.agents as agents
+    from raltper_eval.agents import check_training_seeds, train_and_record
+
+    check_training_seeds(992, 8, EVAL_SEEDS)  # 992..999
+    check_training_seeds(1100, 8, EVAL_SEEDS)
+    with pytest.raises(ValueError, match=r"seeds 993\.\.1000, and the evaluation uses 1000"):
+        check_training_seeds(993, 8, EVAL_SEEDS)
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "8", "--seed", "1005"]
+    assert main([*argv, "--eval-episodes", "10", "--out", str(tmp_path / "m.zip")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--seed: seed 1005 with 8 env(s)" in err
+    assert "choose a seed below 993 or above 1009" in err
+    with pytest.raises(ValueError, match="the evaluation uses 1000"):
+        train_and_record("ppo", LANE, 8, 1000, tmp_path / "m.zip", seeds=(1000,))
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("eval_config", "fragment"),
+    [
+        ('{"observation": {"ranges": 4}}', "sets config['observation'] ranges=4 (trained with 8)"),
+        ('{"observation": {"max_range": 5.0}}', "this env clips them at 5 m"),
+    ],
+)
+def test_an_evaluation_setting_the_agent_cannot_run_in_is_refused_before_training(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    eval_config: str,
+    fragment: str,
+) -> None:
+    """It had trained, saved the model, then failed in the evaluation with exit 2."""
+    import raltper_eval.agents as agents
+    from raltper_eval.agents import check_eval_env_configs
+
+    monkeypatch.setattr(agents, "train_and_record", lambda *a, **k: pytest.fail("trained"))
+    argv = ["train", "--algo", "ppo", "--env", LANE, "--timesteps", "8", "--no-progress"]
+    argv += ["--env-config", '{"observation": {"ranges": 8}}', "--eval-env-config", eval_config]
+    assert main([*argv, "--out", str(tmp_path / "m.zip")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--eval-env-config:" in err and fragment in err
+    assert not list(tmp_path.iterdir())
+    trained = {"observation": {"ranges": 8}}
+    check_eval_env_configs(LANE, trained, [{"max_steps": 5}, {"observation": {"dynamic": True}}])
+    check_eval_env_configs(LANE, None, [{"observation": {"ranges": 4}}])  # keys it ignores
+
+
+def test_a_new_evaluation_replaces_the_settings_of_the_earlier_one(
+    tiny: dict[str, Path], tmp_path: Path
+) -> None:
+    import shutil
+
+    from raltper_eval.agents import record_evaluation
+
+    model = tmp_path / "m.zip"
+    shutil.copy(tiny["dict"], model)
+    shutil.copy(tiny["dict"].with_suffix(".json"), model.with_suffix(".json"))
+    first = record_evaluation(
+        model, LANE, "ppo", seeds=(1000,), eval_env_configs=[{"max_steps": 3}]
+    )
+    assert list(first["evaluations"]) == ["max_steps=3"]
+    again = record_evaluation(model, LANE, "ppo", seeds=(1001,))
+    assert again["evaluation"]["seeds"] == [1001]
+    assert "evaluations" not in again  # the max_steps=3 entry was of seed 1000, kept stale
+    assert "evaluations" not in json.loads(model.with_suffix(".json").read_text())

@@ -118,11 +118,70 @@ def test_the_observation_config_comes_from_the_record_else_from_the_model(
     assert observation_config(f"ppo:{tiny_models['dict']}", LANE) == OBS
     assert observation_config(f"shielded:ppo:{tiny_models['dict']}", LANE) == OBS
     assert observation_config(f"ppo:{tiny_models['flat']}", LANE) == {}
-    bare = tmp_path / "bare.zip"  # no JSON record beside it (e.g. an rl_zoo3 model)
-    shutil.copy(tiny_models["dict"], bare)
+    copied = tmp_path / "copied.zip"  # no JSON record beside it: the zip says it too
+    shutil.copy(tiny_models["dict"], copied)
+    assert observation_config(f"ppo:{copied}", LANE) == OBS  # had lost dynamic=True
+    from stable_baselines3 import PPO
+
+    bare = tmp_path / "bare.zip"  # a model of plain SB3: what its saved space says
+    PPO("MultiInputPolicy", _env({"observation": OBS}), n_steps=8, batch_size=8).save(bare)
     assert observation_config(f"ppo:{bare}", LANE) == {"ranges": 8, "max_range": 10.0}
     for name in ("raltper", "astar", "random", "nominal", f"ppo:{tmp_path / 'none.zip'}"):
         assert observation_config(name, LANE) == {}
+
+
+def test_rl_zoo3s_best_model_and_checkpoints_read_the_runs_config(tmp_path: Path) -> None:
+    """rl_zoo3 saves ``<run>/<env id>.zip``, ``<run>/best_model.zip`` (--eval-freq) and
+    ``<run>/rl_model_<n>_steps.zip`` (--save-freq) beside one ``<run>/<env id>/config.yml``;
+    the side models had fallen back to the saved space, which loses ``dynamic``."""
+    from collections import OrderedDict
+
+    import yaml
+
+    run = tmp_path / "logs" / "ppo" / f"{LANE}_1"
+    (run / LANE).mkdir(parents=True)
+    hyper = OrderedDict([("env_kwargs", {"config": {"observation": OBS}}), ("n_envs", 1)])
+    (run / LANE / "config.yml").write_text(yaml.dump(hyper))  # rl_zoo3 dumps an OrderedDict
+    from stable_baselines3 import PPO
+
+    zoo_model = tmp_path / "zoo.zip"  # a model of plain SB3, as rl_zoo3 saves them
+    PPO("MultiInputPolicy", _env({"observation": OBS}), n_steps=8, batch_size=8).save(zoo_model)
+    for name in (f"{LANE}.zip", "best_model.zip", "rl_model_2000_steps.zip"):
+        shutil.copy(zoo_model, run / name)
+        assert observation_config(f"ppo:{run / name}", LANE) == OBS, name
+    shutil.copy(zoo_model, run / "mine.zip")  # not one of rl_zoo3's names: its saved space
+    assert observation_config(f"ppo:{run / 'mine.zip'}", LANE) == {"ranges": 8, "max_range": 10.0}
+
+
+def test_rl_zoo3s_vecnormalize_statistics_normalise_the_agents_input(tmp_path: Path) -> None:
+    """rl_zoo3 with ``normalize: true`` saves ``<run>/<env id>/vecnormalize.pkl``; the model
+    acts on normalised observations, and had been fed raw ones."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    run = tmp_path / "ppo" / f"{LANE}_1"
+    (run / LANE).mkdir(parents=True)
+    venv = make_vec_env(LANE, n_envs=1, seed=0, env_kwargs={"config": {"max_steps": 20}})
+    norm = VecNormalize(venv, norm_obs_keys=["ego", "goal", "obstacles"], norm_reward=False)
+    model = PPO("MultiInputPolicy", norm, n_steps=64, batch_size=64, n_epochs=1, seed=0)
+    model.learn(64)
+    model.save(run / f"{LANE}.zip")
+    norm.save(str(run / LANE / "vecnormalize.pkl"))
+    (run / LANE / "config.yml").write_text("!!python/object/apply:collections.OrderedDict\n- []\n")
+    env = _env()
+    policy = make_policy(f"ppo:{run / LANE}.zip", env)
+    assert policy.obs_normalizer is not None
+    obs, _ = env.reset(seed=3)
+    action, _ = policy.predict(obs)
+    trained_on = norm.normalize_obs({k: v[None] for k, v in obs.items()})
+    expected, _ = model.predict(trained_on, deterministic=True)
+    np.testing.assert_allclose(action, expected[0], rtol=1e-6)
+    raw, _ = model.predict(obs, deterministic=True)
+    assert not np.allclose(raw, expected[0])  # the raw input acts differently
+    (run / LANE / "vecnormalize.pkl").write_bytes(b"junk")
+    with pytest.raises(ValueError, match="cannot read rl_zoo3's VecNormalize statistics"):
+        make_policy(f"ppo:{run / LANE}.zip", env)
 
 
 def test_a_layout_picks_its_own_shipped_model_where_one_ships(
