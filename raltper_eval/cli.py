@@ -204,14 +204,20 @@ def _parser() -> argparse.ArgumentParser:
 
 
 # ------------------------------------------------------------------------------ helpers
-def _check_env_id(env_id: str) -> None:
+def _check_env_id(env_id: str) -> str:
+    """``env_id`` as registered: ``raltper_gym:ID`` (the form ``gym.make`` and
+    ``SubprocVecEnv`` take) is ``ID``, so that both name the same results."""
     import gymnasium as gym
 
     import raltper_gym  # noqa: F401
 
+    module, sep, plain = env_id.partition(":")
+    if sep and module == "raltper_gym":
+        env_id = plain
     if env_id not in gym.registry:
         known = ", ".join(sorted(i for i in gym.registry if i.startswith("Raltper")))
         raise UsageError(f"unknown env id {env_id!r}; known ids: {known}")
+    return env_id
 
 
 def _check_env_config(env_id: str, config: Any, flag: str) -> None:
@@ -319,7 +325,7 @@ def _envs(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    _check_env_id(args.env)
+    args.env = _check_env_id(args.env)
     env_config = _json_arg(args.env_config, "--env-config")
     _check_env_config(args.env, env_config, "--env-config")
     policy_config = _json_arg(args.policy_config, "--policy-config")
@@ -404,7 +410,7 @@ def _json_config(text: str | None, flag: str) -> Any:
 
 
 def _train(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    _check_env_id(args.env)
+    args.env = _check_env_id(args.env)
     if args.timesteps < 1:
         raise UsageError("--timesteps must be >= 1")
     if args.n_envs < 1:
@@ -556,7 +562,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    _check_env_id(args.env)
+    args.env = _check_env_id(args.env)
     from raltper_eval.calibrate import calibrate
     from raltper_eval.evaluate import parse_alphas
     from raltper_eval.progress import Progress

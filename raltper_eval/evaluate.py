@@ -127,8 +127,12 @@ def _model_path(name: str, env_id: str) -> Path | None:
         return None
     algo, path = rl
     if path:
-        p = Path(path)
-        return p if p.exists() else p.with_suffix(".zip")
+        from planners.rl.loading import model_file
+
+        try:
+            return model_file(path)
+        except FileNotFoundError:
+            return None
     from planners.rl import pretrained_path
 
     return pretrained_path(algo, env_id)

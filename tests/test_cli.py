@@ -139,6 +139,10 @@ def test_evaluate_command_writes_the_files_and_refuses_to_overwrite(
     assert (tmp_path / "episodes.csv").read_text() == before
     assert main([*argv, "--resume", "--overwrite"]) == 2  # argparse: not allowed together
     _one_line_error(capsys, "not allowed with")
+    # gym.make's module form names the same env, so the same run (it was an unknown id)
+    prefixed = [a if a != LANE else f"raltper_gym:{LANE}" for a in argv]
+    assert main([*prefixed, "--resume"]) == 0
+    assert "4 kept from the earlier run" in capsys.readouterr().out
 
 
 def test_policy_config_from_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -32,6 +32,7 @@ __all__ = [
     "SB3Policy",
     "algo_class",
     "load_agent",
+    "model_file",
     "observation_config",
     "pretrained_path",
     "record_of",
@@ -91,12 +92,17 @@ def pretrained_path(algo: str, env_id: str, env_config: Mapping[str, Any] | None
     )
 
 
-def _zip_path(path: str | Path) -> Path:
-    p = Path(path)
+def model_file(path: str | Path) -> Path:
+    """The saved model that ``path`` names, found as SB3's ``load`` finds it: ``path`` itself
+    or ``path`` with ``.zip`` appended (``runs/ppo.seed0`` → ``runs/ppo.seed0.zip``, not
+    ``runs/ppo.zip``), with a leading ``~`` expanded (the shell does not expand it inside
+    ``ppo:~/m.zip``). ``FileNotFoundError`` if neither exists."""
+    p = Path(path).expanduser()
     if p.exists():
         return p
-    if p.with_suffix(".zip").exists():
-        return p.with_suffix(".zip")
+    appended = p.with_name(p.name + ".zip")
+    if p.suffix != ".zip" and appended.exists():
+        return appended
     raise FileNotFoundError(f"model file not found: {p}")
 
 
@@ -119,7 +125,7 @@ def _saved_data(path: Path) -> dict[str, Any]:
 def saved_algo(path: str | Path) -> str:
     """The algorithm a saved model was trained with, from its policy class: ``ppo``,
     ``ppo-lag`` (a cost critic in the policy) or ``sac``."""
-    data = _saved_data(_zip_path(path))
+    data = _saved_data(model_file(path))
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.sac.policies import SACPolicy
 
@@ -141,7 +147,7 @@ def load_agent(algo: str, path: str | Path) -> Any:
     loading must not hold an OpenMP thread pool, which a forked child cannot use (its first
     torch call would wait forever)."""
     cls = algo_class(algo)
-    p = _zip_path(path)
+    p = model_file(path)
     found = saved_algo(p)
     if found != algo and not (algo == "ppo" and found == "ppo-lag"):
         raise ValueError(f"{p} holds a {found} model, not {algo}; use --policy {found}:{p}")
@@ -257,7 +263,7 @@ def observation_config(
     if parsed is None:
         return {}
     try:
-        path = _zip_path(parsed.path) if parsed.path else pretrained_path(parsed.algo, env_id)
+        path = model_file(parsed.path) if parsed.path else pretrained_path(parsed.algo, env_id)
     except (FileNotFoundError, ValueError):
         return {}
     for found in (_record_observation(path), _zoo_observation(path)):
@@ -348,7 +354,7 @@ class SB3Policy:
         if not isinstance(space, gym.spaces.Dict):
             raise TypeError("SB3Policy expects an env with the Dict observation of raltper_gym")
         model = load_agent(algo, path)
-        return cls(model, space, view.num_envs, zoo_obs_normalizer(_zip_path(path)))
+        return cls(model, space, view.num_envs, zoo_obs_normalizer(model_file(path)))
 
     def reset(self) -> None:
         """Stateless (MLP policies); nothing to forget."""

@@ -223,6 +223,9 @@ def test_bad_input_fails_before_any_episode(
         check_policy_name("nope", LANE)
     with pytest.raises(FileNotFoundError, match="model file not found"):
         check_policy_name("ppo:/nonexistent.zip", LANE)
+    (tmp_path / "ppo.zip").write_bytes(b"")  # another model: not the one ppo.seed0 names
+    with pytest.raises(FileNotFoundError, match="model file not found"):
+        check_policy_name(f"ppo:{tmp_path / 'ppo.seed0'}", LANE)
     with pytest.raises(ValueError, match="unknown env id"):
         evaluate("Nope-v0", ["astar"], out=tmp_path / "a")
     with pytest.raises(ValueError, match="unknown config key"):

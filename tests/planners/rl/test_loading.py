@@ -200,3 +200,22 @@ def test_a_layout_picks_its_own_shipped_model_where_one_ships(
     assert random.name == "ppo_RaltperOpenArea-v0.layout-random.zip"
     with pytest.raises(FileNotFoundError, match="no pretrained sac model"):
         pretrained_path("sac", oa, {"layout": "random"})
+
+
+def test_model_file_appends_zip_and_expands_the_home(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A model path is found as SB3's load finds it: ``.zip`` appended, not substituted
+    (``ppo.seed0`` named ``ppo.zip`` when both existed), and ``~`` expanded (``ppo:~/m.zip``
+    reached the CLI unexpanded and was reported missing)."""
+    from planners.rl.loading import model_file
+
+    for name in ("ppo.zip", "ppo.seed0.zip"):
+        (tmp_path / name).write_bytes(b"")
+    assert model_file(tmp_path / "ppo.seed0") == tmp_path / "ppo.seed0.zip"
+    assert model_file(tmp_path / "ppo") == tmp_path / "ppo.zip"
+    assert model_file(tmp_path / "ppo.zip") == tmp_path / "ppo.zip"
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert model_file("~/ppo.seed0.zip") == tmp_path / "ppo.seed0.zip"
+    with pytest.raises(FileNotFoundError, match=r"ppo\.seed1"):
+        model_file(tmp_path / "ppo.seed1")
