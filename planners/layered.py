@@ -121,13 +121,17 @@ class LayeredConfig:
         return dataclasses.asdict(self)  # type: ignore[call-overload, no-any-return]
 
     # ------------------------------------------------------------------ type checks
-    def _check_types(self) -> None:
+    def _check_types(self, infinite: frozenset[str] = frozenset()) -> None:
         """Raise ``TypeError``/``ValueError`` naming the field whose value does not match its
-        annotation (int, float, bool, str literals, optional values, nested settings)."""
+        annotation (int, float, bool, str literals, optional values, nested settings).
+        A float must be finite, except that the fields named in ``infinite`` may be +inf."""
         hints = _hints(type(self))
         owner = type(self).__name__
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            _check_value(f"{owner}.{f.name}", getattr(self, f.name), hints.get(f.name, Any))
+            value = getattr(self, f.name)
+            if f.name in infinite and _is_number(value) and float(value) == math.inf:
+                continue
+            _check_value(f"{owner}.{f.name}", value, hints.get(f.name, Any))
 
 
 _HINTS: dict[type, dict[str, Any]] = {}
@@ -162,6 +166,10 @@ def _nested_from_dict(cls: type, data: Mapping[str, Any], where: str) -> Any:
             f"{cls.__name__} fields: {', '.join(sorted(names))}"
         )
     return cls(**data)
+
+
+def _is_number(value: Any) -> bool:
+    return not isinstance(value, bool | np.bool_) and isinstance(value, int | float | np.number)
 
 
 def _describe(value: Any) -> str:

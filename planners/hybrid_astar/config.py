@@ -94,6 +94,10 @@ class HybridAStarConfig(LayeredConfig):
     """Largest spacing (m) between consecutive poses of the output path."""
 
     def __post_init__(self) -> None:
+        # the budgets first (their messages take any type), then every field against its
+        # annotation, naming the field (``suboptimality`` may be +inf, its default)
+        self._check_budgets()
+        self._check_types(infinite=frozenset({"suboptimality"}))
         positive = (
             "xy_resolution",
             "step",
@@ -107,19 +111,6 @@ class HybridAStarConfig(LayeredConfig):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        if (
-            isinstance(self.max_expansions, bool)
-            or not isinstance(self.max_expansions, numbers.Integral)
-            or self.max_expansions < 1
-        ):
-            raise ValueError(f"max_expansions must be an integer >= 1, got {self.max_expansions!r}")
-        if self.time_budget_s is not None and not (
-            math.isfinite(self.time_budget_s) and self.time_budget_s > 0.0
-        ):
-            raise ValueError(
-                f"time_budget_s must be None or a positive finite number (s), "
-                f"got {self.time_budget_s!r}"
-            )
         if self.heading_bins < 1:
             raise ValueError(f"heading_bins must be >= 1, got {self.heading_bins}")
         if self.n_steer < 1 or self.n_steer % 2 == 0:
@@ -149,6 +140,24 @@ class HybridAStarConfig(LayeredConfig):
             )
         if self.collision_margin < 0.0:
             raise ValueError(f"collision_margin must be >= 0, got {self.collision_margin}")
+
+    def _check_budgets(self) -> None:
+        if (
+            isinstance(self.max_expansions, bool)
+            or not isinstance(self.max_expansions, numbers.Integral)
+            or self.max_expansions < 1
+        ):
+            raise ValueError(f"max_expansions must be an integer >= 1, got {self.max_expansions!r}")
+        budget = self.time_budget_s
+        if budget is not None and not (
+            isinstance(budget, numbers.Real)
+            and not isinstance(budget, bool)
+            and math.isfinite(budget)
+            and budget > 0.0
+        ):
+            raise ValueError(
+                f"time_budget_s must be None or a positive finite number (s), got {budget!r}"
+            )
 
 
 @dataclass

@@ -29,6 +29,7 @@ With ``NMPCConfig.codegen`` each backend compiles its functions to C once
 from __future__ import annotations
 
 import math
+import re
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -208,6 +209,27 @@ def _nlpsol_from_library(
 
 
 # ---------------------------------------------------------------------------------- IPOPT
+def _ipopt_nlpsol(
+    name: str, nlp: dict[str, Any], opts: dict[str, Any], user: dict[str, Any]
+) -> Any:
+    """``ca.nlpsol(name, "ipopt", nlp, opts)``; an option of ``user``
+    (``NMPCConfig.ipopt_options``) that IPOPT refuses — an unknown name, a value of the wrong
+    type — raises ``ValueError`` naming it instead of CasADi's ``RuntimeError``."""
+    try:
+        return ca.nlpsol(name, "ipopt", nlp, opts)
+    except RuntimeError as err:
+        if not user:
+            raise
+        # CasADi's message: "<file>:<line>: Error calling ...", then the cause's lines
+        lines = [re.sub(r"^\S*:\d+: ", "", line.strip()) for line in str(err).splitlines()]
+        reason = " ".join(line for line in lines[1:] if line) or str(err)
+        raise ValueError(
+            f"NMPCConfig.ipopt_options {user!r} were refused by IPOPT ({reason}); check the "
+            "names and types against IPOPT's option list "
+            "(https://coin-or.github.io/Ipopt/OPTIONS.html)"
+        ) from err
+
+
 class IpoptBackend(SolverBackend):
     """IPOPT (MUMPS): a cold instance and one warm-started with the shifted multipliers."""
 
@@ -238,7 +260,7 @@ class IpoptBackend(SolverBackend):
             opts["ipopt.max_iter"] = int(cfg.max_iter_cold)
         self.opts = opts
         nlp = problem._nlp
-        self.solver = ca.nlpsol("raltper_nmpc", "ipopt", nlp, opts)
+        self.solver = _ipopt_nlpsol("raltper_nmpc", nlp, opts, cfg.ipopt_options)
         self.solver_warm: Any = None
         if cfg.warm_start_multipliers and warm:
             wopts.update(
@@ -249,7 +271,7 @@ class IpoptBackend(SolverBackend):
                     "ipopt.mu_init": 1e-3,
                 }
             )
-            self.solver_warm = ca.nlpsol("raltper_nmpc_warm", "ipopt", nlp, wopts)
+            self.solver_warm = _ipopt_nlpsol("raltper_nmpc_warm", nlp, wopts, cfg.ipopt_options)
         if cfg.codegen:
             key = self._key(sorted(opts.items(), key=str))
             self.solver, self.codegen_status = _nlpsol_from_library(

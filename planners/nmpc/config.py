@@ -177,6 +177,7 @@ class NMPCConfig(LayeredConfig):
             raise TypeError(f"codegen_dir must be a path string or None, got {self.codegen_dir!r}")
         # every field against its annotation (ints, numbers, bools, ...), naming the field
         self._check_types()
+        _check_ipopt_options(self.ipopt_options)
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1 step, got {self.horizon}")
         if not self.dt > 0:
@@ -210,6 +211,24 @@ class NMPCConfig(LayeredConfig):
             raise ValueError(f"rti_max_iter must be an int >= 1, got {self.rti_max_iter!r}")
         if not self.fatrop_mu_init > 0:
             raise ValueError(f"fatrop_mu_init must be > 0, got {self.fatrop_mu_init}")
+
+
+def _check_ipopt_options(options: dict[Any, Any]) -> None:
+    """IPOPT options are named by strings and take a string, an int or a finite number
+    (IPOPT itself checks the names and their types when the solver is built)."""
+    for key, value in options.items():
+        if not isinstance(key, str) or not key:
+            raise TypeError(
+                f"NMPCConfig.ipopt_options keys must be IPOPT option names (strings), got {key!r}"
+            )
+        if isinstance(value, bool) or not isinstance(value, str | int | float | np.number):
+            raise TypeError(
+                f"NMPCConfig.ipopt_options[{key!r}] must be a string, an int or a number "
+                f"(IPOPT's option types; 'yes'/'no' for its switches), got {value!r} "
+                f"({type(value).__name__})"
+            )
+        if not isinstance(value, str) and not np.isfinite(value):
+            raise ValueError(f"NMPCConfig.ipopt_options[{key!r}] must be finite, got {value!r}")
 
 
 @dataclass(frozen=True)

@@ -134,6 +134,7 @@ class RaltperConfig(LayeredConfig):
             "static_margin",
             "goal_approach_m",
             "intent_range",
+            "stall_progress_m",
         ):
             if getattr(self, name) < 0:
                 raise ValueError(f"RaltperConfig.{name} must be >= 0 m, got {getattr(self, name)}")

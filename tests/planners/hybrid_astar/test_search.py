@@ -6,6 +6,7 @@ import math
 import subprocess
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -327,6 +328,32 @@ def test_config_rejects_bad_values() -> None:
         HybridAStarConfig(min_turn_radius=0.0)
     with pytest.raises(ValueError, match="reverse_penalty"):
         HybridAStarConfig(reverse_penalty=0.5)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "names"),
+    [
+        ({"heading_bins": 2.5}, TypeError, "HybridAStarConfig.heading_bins must be an int"),
+        ({"n_steer": 5.0}, TypeError, "HybridAStarConfig.n_steer must be an int"),
+        ({"allow_reverse": 1}, TypeError, "HybridAStarConfig.allow_reverse must be True or"),
+        ({"swept_check": "no"}, TypeError, "HybridAStarConfig.swept_check must be True or"),
+        ({"xy_resolution": "0.5"}, TypeError, "HybridAStarConfig.xy_resolution must be a num"),
+        ({"reverse_penalty": math.nan}, ValueError, "HybridAStarConfig.reverse_penalty must be"),
+        ({"goal_xy_tolerance": math.nan}, ValueError, "HybridAStarConfig.goal_xy_tolerance"),
+        ({"heuristic_weight": math.inf}, ValueError, "HybridAStarConfig.heuristic_weight"),
+        ({"suboptimality": math.nan}, ValueError, "HybridAStarConfig.suboptimality"),
+        ({"goal_heading_tolerance": "0.1"}, TypeError, "goal_heading_tolerance"),
+    ],
+)
+def test_config_checks_every_field_type(
+    kwargs: dict[str, Any], error: type[Exception], names: str
+) -> None:
+    """Every field is type-checked naming it, as RaltperConfig's and NMPCConfig's are (a float
+    count, a truthy string or NaN had been accepted, a string length crashed in math)."""
+    with pytest.raises(error, match=names):
+        HybridAStarConfig(**kwargs)
+    assert HybridAStarConfig(suboptimality=math.inf).suboptimality == math.inf  # the default
+    assert HybridAStarConfig(allow_reverse=np.True_, heading_bins=np.int64(36)).heading_bins == 36
 
 
 # --- helpers ----------------------------------------------------------------------------------

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
-from planners.nmpc import BACKENDS, QP_SOLVERS, NMPCConfig
+from planners.nmpc import BACKENDS, QP_SOLVERS, NMPCConfig, NMPCProblem
+from raltper_gym.dynamics import DifferentialDrive
+from raltper_gym.geometry import Polygon
 
 
 def test_backend_names_are_checked() -> None:
@@ -88,3 +92,32 @@ def test_numpy_scalars_and_ints_for_floats_are_accepted() -> None:
 
     cfg = NMPCConfig(horizon=np.int64(12), dt=1, w_u=0, soft=np.bool_(True), max_cpu_time=None)
     assert cfg.horizon == 12 and cfg.dt == 1
+
+
+def test_ipopt_options_are_checked() -> None:
+    """Keys are option names, values IPOPT's types; a wrong one is refused at construction
+    (a non-string key had crashed in the problem cache's sort, a list in CasADi)."""
+    assert NMPCConfig(ipopt_options={"mu_strategy": "adaptive", "tol": 1e-6}).ipopt_options
+    with pytest.raises(TypeError, match=r"ipopt_options keys must be IPOPT option names"):
+        NMPCConfig(ipopt_options={1: 2})  # type: ignore[dict-item]
+    for wrong in ([1], {"a": 1}, None, True):
+        with pytest.raises(TypeError, match=r"ipopt_options\['tol'\] must be a string"):
+            NMPCConfig(ipopt_options={"tol": wrong})
+    with pytest.raises(ValueError, match=r"ipopt_options\['tol'\] must be finite"):
+        NMPCConfig(ipopt_options={"tol": float("nan")})
+
+
+@pytest.mark.parametrize(
+    ("options", "reason"),
+    [
+        ({"bogus_option": 1}, "No such IPOPT option: bogus_option"),
+        ({"print_level": "loud"}, "type mismatch"),
+    ],
+)
+def test_ipopt_refusing_an_option_names_the_setting(options: dict[str, Any], reason: str) -> None:
+    """IPOPT's refusal of an option is a ValueError naming NMPCConfig.ipopt_options (it was a
+    RuntimeError from deep inside CasADi when the problem was built)."""
+    cfg = NMPCConfig(horizon=3, ipopt_options=options)
+    with pytest.raises(ValueError, match=r"NMPCConfig\.ipopt_options") as err:
+        NMPCProblem(DifferentialDrive(), Polygon.rectangle(1.0, 0.5), cfg)
+    assert reason in str(err.value)

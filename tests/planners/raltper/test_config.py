@@ -33,6 +33,7 @@ from planners.raltper import MAX_HORIZON
         ({"tracker_options": [1]}, TypeError, "RaltperConfig.tracker_options must be a dict"),
         ({"nmpc": {"w_u": 1.0}}, TypeError, "RaltperConfig.nmpc must be a NMPCConfig"),
         ({"horizon": MAX_HORIZON + 1}, ValueError, f"in \\[1, {MAX_HORIZON}\\]"),
+        ({"stall_progress_m": -0.3}, ValueError, "RaltperConfig.stall_progress_m must be >= 0"),
     ],
 )
 def test_bad_values_are_refused_naming_the_field(
