@@ -17,7 +17,9 @@ in the same place (:mod:`planners.raltper.resolve`).
 
 from __future__ import annotations
 
+import copy
 import math
+import numbers
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -185,7 +187,15 @@ class RandomPolicy(PerEnvPolicy):
     """Uniform random actions from the env's action space (seeded)."""
 
     def __init__(self, action_space: Any, n_envs: int = 1, seed: int | None = 0) -> None:
-        self.action_space = action_space
+        if seed is not None:
+            if isinstance(seed, bool | np.bool_) or not isinstance(seed, numbers.Integral):
+                raise TypeError(f"RandomPolicy seed must be an int or None, got {seed!r}")
+            if seed < 0:
+                raise ValueError(f"RandomPolicy seed must be >= 0, got {seed}")
+            seed = int(seed)
+        # a copy: seeding and sampling the env's own space would re-seed every other policy
+        # drawing from it (and the caller's env.action_space.sample())
+        self.action_space = copy.deepcopy(action_space)
         self.n_envs = n_envs
         self.seed = seed
         self.action_space.seed(seed)

@@ -1,0 +1,41 @@
+"""The baselines built by name: RandomPolicy's seeding."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import raltper_gym  # noqa: F401
+from planners import make_policy
+from planners.baselines import RandomPolicy
+
+
+def test_random_policies_on_one_env_keep_their_own_seeds() -> None:
+    """Each RandomPolicy draws from its own copy of the action space: building another on
+    the same env (with another seed) re-seeded the first's draws, and the env's own
+    ``action_space.sample()`` was drawn from the policy's stream."""
+    env = gym.make("RaltperLane-v0")
+    obs, _ = env.reset(seed=0)
+    alone = make_policy("random", env, seed=0).predict(obs)[0]
+    first = make_policy("random", env, seed=0)
+    make_policy("random", env, seed=1)  # another policy on the same env
+    env.action_space.seed(5)
+    env.action_space.sample()  # the caller's own draws
+    np.testing.assert_array_equal(first.predict(obs)[0], alone)
+    assert first.action_space is not env.action_space
+    first.reset()
+    np.testing.assert_array_equal(first.predict(obs)[0], alone)
+
+
+@pytest.mark.parametrize(
+    ("seed", "error"), [(1.5, TypeError), ("0", TypeError), (True, TypeError), (-1, ValueError)]
+)
+def test_random_policy_seed_is_checked(seed: Any, error: type[Exception]) -> None:
+    env = gym.make("RaltperLane-v0")
+    with pytest.raises(error, match="RandomPolicy seed must be"):
+        RandomPolicy.from_env(env, seed=seed)
+    assert RandomPolicy.from_env(env, seed=np.int64(3)).seed == 3
+    assert RandomPolicy.from_env(env, seed=None).seed is None
