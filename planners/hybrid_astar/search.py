@@ -65,6 +65,20 @@ class _Node:
     length: float = 0.0  # signed arc length of the primitive from the parent
 
 
+def _pose(name: str, value: PoseLike) -> tuple[float, float, float]:
+    """``value`` as a finite pose ``(x, y, θ)``; ``ValueError`` naming ``name`` otherwise."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.size != 3:
+        raise ValueError(f"{name} must be a pose (x, y, θ) of 3 numbers (m, m, rad), got {value!r}")
+    x, y, th = (float(v) for v in arr.reshape(3))
+    if not all(math.isfinite(v) for v in (x, y, th)):
+        raise ValueError(f"{name} must be a finite pose (x, y, θ), got {value!r}")
+    return x, y, th
+
+
 class HybridAStar:
     """Hybrid A* over a static map: convex ``footprint`` (body frame, reference point at the
     origin), ``obstacles`` and the convex ``drivable`` polygon.
@@ -83,6 +97,11 @@ class HybridAStar:
         config: HybridAStarConfig | None = None,
     ) -> None:
         t0 = time.perf_counter()
+        if config is not None and not isinstance(config, HybridAStarConfig):
+            raise TypeError(
+                "config must be a HybridAStarConfig or None (HybridAStarConfig.from_dict(...) "
+                f"builds one from a dict), got {type(config).__name__}"
+            )
         self.config = config if config is not None else HybridAStarConfig()
         cfg = self.config
         self.checker = FootprintChecker(
@@ -152,20 +171,18 @@ class HybridAStar:
 
     def heuristic(self, pose: PoseLike, goal: PoseLike) -> float:
         """The search's cost-to-go estimate (m) from ``pose`` to ``goal`` (inf: unreachable)."""
-        table = self._heuristic.table(float(goal[0]), float(goal[1]))
-        return self._heuristic.estimate(
-            float(pose[0]), float(pose[1]), float(goal[0]), float(goal[1]), table
-        )
+        px, py, _ = _pose("pose", pose)
+        gx, gy, _ = _pose("goal", goal)
+        table = self._heuristic.table(gx, gy)
+        return self._heuristic.estimate(px, py, gx, gy, table)
 
     def plan(self, start: PoseLike, goal: PoseLike) -> HybridAStarResult:
         """Search a path from pose ``start`` to pose ``goal`` (``(x, y, θ)``, m and rad)."""
         t0 = time.perf_counter()
         cfg = self.config
         chk = self.checker
-        sx, sy, sth = (float(v) for v in np.asarray(start, dtype=float).reshape(3))
-        gx, gy, gth = (float(v) for v in np.asarray(goal, dtype=float).reshape(3))
-        if not all(math.isfinite(v) for v in (sx, sy, sth, gx, gy, gth)):
-            raise ValueError(f"start and goal must be finite poses, got {start!r}, {goal!r}")
+        sx, sy, sth = _pose("start", start)
+        gx, gy, gth = _pose("goal", goal)
 
         def elapsed() -> float:
             return time.perf_counter() - t0

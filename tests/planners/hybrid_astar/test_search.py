@@ -382,3 +382,29 @@ def _dead_end_corridor(size: float = 12.0) -> Scenario:
         ),
         size,
     )
+
+
+@pytest.mark.parametrize(
+    ("start", "goal", "names"),
+    [
+        ([2.0, 2.0], [10.0, 10.0, 0.0], "start must be a pose"),
+        ([2.0, 2.0, 0.0], [10.0, 10.0], "goal must be a pose"),
+        ("ab", [10.0, 10.0, 0.0], "start must be a pose"),
+        (None, [10.0, 10.0, 0.0], "start must be a pose"),
+        ([2.0, 2.0, 0.0], [10.0, 10.0, math.inf], "goal must be a finite pose"),
+    ],
+)
+def test_plan_names_a_bad_pose(scenario: Scenario, start: Any, goal: Any, names: str) -> None:
+    """A pose that is not 3 finite numbers is refused naming it (a 2-vector had raised
+    numpy's "cannot reshape array of size 2 into shape (3,)", a NaN heuristic pose
+    "cannot convert float NaN to integer")."""
+    planner = HybridAStar.from_scenario(scenario)
+    with pytest.raises(ValueError, match=names):
+        planner.plan(start, goal)
+    with pytest.raises(ValueError, match="pose must be a finite pose"):
+        planner.heuristic([math.nan, 2.0, 0.0], [10.0, 10.0, 0.0])
+
+
+def test_planner_config_must_be_a_config(scenario: Scenario) -> None:
+    with pytest.raises(TypeError, match=r"HybridAStarConfig\.from_dict"):
+        HybridAStar.from_scenario(scenario, {"max_expansions": 5})  # type: ignore[arg-type]
