@@ -162,6 +162,7 @@ class ConicQP:
     bounds become ±:data:`HPIPM_BOUND`) or ``"osqp"``."""
 
     def __init__(self, plugin: str, h_sp: Any, a_sp: Any, stages: Any = None) -> None:
+        self._args = (plugin, h_sp, a_sp, stages)
         self.name: str = "piqp-casadi" if plugin == "piqp" else plugin
         opts: dict[str, Any] = {"print_time": False, "error_on_fail": False}
         if plugin == "piqp":
@@ -184,6 +185,15 @@ class ConicQP:
         self._a_rows, self._a_cols = (np.asarray(v, dtype=int) for v in a_sp.get_triplet())
         self._bound = HPIPM_BOUND if plugin == "hpipm" else None
         self._qp = ca.conic("raltper_rti_qp", plugin, {"h": h_sp, "a": a_sp}, opts)
+
+    # a conic Function of a plugin without serialisation (HPIPM's) does not unpickle: a copy
+    # or an unpickled one builds its own from the same arguments (the plugins keep no state
+    # between QPs: each call passes its warm start)
+    def __getstate__(self) -> dict[str, Any]:
+        return {"args": self._args}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(*state["args"])  # type: ignore[misc]
 
     def solve(self, qp: QPData) -> Step | None:
         a, lba, uba, _ = _bound_free_rows(qp.a, qp.lba, qp.uba, self._a_rows)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 import sys
 import warnings
@@ -460,3 +461,26 @@ def test_far_blocks_learn_the_row_pattern_from_a_block_in_use() -> None:
     assert len(blocks) < solver.counts["blocks_out"] < 2 * len(blocks)
     for shape in solver.shapes:
         assert shape.eq is not None and shape.eq.any()
+
+
+@pytest.mark.parametrize("name", ["hpipm", "osqp", "piqp-casadi"])
+def test_casadi_qp_plugins_survive_pickle_and_deepcopy(name: str) -> None:
+    """HPIPM's conic Function does not deserialise ('Plugin "hpipm" does not support
+    deserialize' when a pickled sqp-rti policy was loaded): a copy builds its own from the
+    same arguments and solves the same QPs."""
+    import pickle
+
+    prob, qps = _rti_qps(1)
+    backend = prob.backend
+    assert isinstance(backend, SqpRtiBackend)
+    cfg = prob.config.replace(qp_solver=name)
+    qp = make_qp(cfg, backend._h_sp, backend._a_sp, prob.stage_structure())
+    assert isinstance(qp, ConicQP)
+    want = qp.solve(qps[0])
+    assert want is not None
+    for twin in (pickle.loads(pickle.dumps(qp)), copy.deepcopy(qp)):
+        assert twin.name == name and twin._qp is not qp._qp
+        got = twin.solve(qps[0])
+        assert got is not None
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_array_equal(a, b)
