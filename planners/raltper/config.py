@@ -155,6 +155,28 @@ class RaltperConfig(LayeredConfig):
                 "RaltperConfig.contingency_steps must be >= 1 or None, got "
                 f"{self.contingency_steps}"
             )
+        self._check_planner_set_nmpc_fields()
+
+    def _check_planner_set_nmpc_fields(self) -> None:
+        """The planner sets the NLP's horizon (``horizon``) and its obstacle slots (from the
+        scenario and the observation): an ``nmpc`` that asks for another value would be
+        ignored, so it is refused naming the setting to use (a field set to its default, as
+        ``to_dict`` writes it, is fine)."""
+        defaults = NMPCConfig()
+        for name, use in (
+            ("horizon", f"set RaltperConfig.horizon (now {self.horizon}) instead"),
+            ("n_ellipse_slots", "the planner gives one slot per obstacle; leave it out"),
+            ("n_polygon_slots", "the planner gives one slot per obstacle; leave it out"),
+        ):
+            value = getattr(self.nmpc, name)
+            if name not in self.nmpc.explicit_fields or value == getattr(defaults, name):
+                continue
+            if name == "horizon" and value == self.horizon:
+                continue
+            raise ValueError(
+                f"RaltperConfig.nmpc.{name}={value!r} is set by the planner, not by the NMPC "
+                f"settings: {use}"
+            )
 
     @property
     def bound(self) -> RiskBound:

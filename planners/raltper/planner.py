@@ -157,6 +157,12 @@ class RaltperPlanner:
         static_ellipses = [s for s in sc.static_obstacles if not isinstance(s, Polygon)]
         n_faces = max([p.A.shape[0] for p in self._static_polygons], default=4)
         boxes = self.dynamic_shape == "box"
+        asked = cfg.nmpc.dt
+        if "dt" in cfg.nmpc.explicit_fields and asked != NMPCConfig.dt and asked != self.dt:
+            raise ValueError(
+                f"RaltperConfig.nmpc.dt={asked!r} is not used: the NMPC steps at the env's "
+                f"dt ({self.dt} s); set the env's config['dt'] instead"
+            )
         nmpc_cfg = replace(
             cfg.nmpc,
             horizon=self.N,

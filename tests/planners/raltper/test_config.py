@@ -88,3 +88,35 @@ def test_solves_slower_than_the_control_period_warn_once(monkeypatch: pytest.Mon
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         policy.predict(obs)  # once per problem
+
+
+@pytest.mark.parametrize(
+    ("settings", "names"),
+    [
+        ({"nmpc": {"horizon": 10}}, r"nmpc\.horizon=10 is set by the planner.*\.horizon"),
+        ({"horizon": 12, "nmpc": {"horizon": 10}}, r"RaltperConfig\.horizon \(now 12\)"),
+        ({"nmpc": {"n_ellipse_slots": 3}}, r"nmpc\.n_ellipse_slots=3 is set by the planner"),
+        ({"nmpc": {"n_polygon_slots": 2}}, r"nmpc\.n_polygon_slots=2 is set by the planner"),
+    ],
+)
+def test_nmpc_fields_the_planner_sets_are_refused(settings: dict[str, Any], names: str) -> None:
+    """The planner builds the NLP with RaltperConfig.horizon, the env's dt and a slot per
+    obstacle: an nmpc asking for another value had been silently ignored."""
+    with pytest.raises(ValueError, match=names):
+        RaltperConfig.from_dict(settings)
+
+
+def test_nmpc_fields_the_planner_sets_round_trip_and_agree() -> None:
+    cfg = RaltperConfig(horizon=12, nmpc=NMPCConfig(w_u=0.1))
+    assert RaltperConfig.from_dict(cfg.to_dict()) == cfg  # to_dict writes nmpc's defaults
+    assert RaltperConfig.from_dict({"horizon": 12, "nmpc": {"horizon": 12}}).horizon == 12
+
+
+def test_an_nmpc_dt_other_than_the_envs_is_refused() -> None:
+    env = gym.make("RaltperLane-v0")
+    obs, _ = env.reset(seed=0)
+    policy = RaltperPolicy.from_env(env, {"horizon": 5, "nmpc": {"dt": 0.2}})
+    with pytest.raises(ValueError, match=r"nmpc\.dt=0\.2 is not used.*config\['dt'\]"):
+        policy.predict(obs)
+    policy = RaltperPolicy.from_env(env, {"horizon": 5, "nmpc": {"dt": 0.1}})  # the env's
+    assert policy.predict(obs)[0].shape == (2,)
