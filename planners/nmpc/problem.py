@@ -487,18 +487,25 @@ class NMPCProblem:
         p = np.zeros(self.n_p)
         lbg = self._lbg.copy()
         ix = self._p_index
-        p[ix["x0"]] = np.asarray(x0, dtype=float)
-        p[ix["goal"]] = np.asarray(goal, dtype=float)[:2]
-        ref = np.asarray(reference, dtype=float)
-        if ref.shape != (N + 1, self.nx):
-            raise ValueError(f"reference must have shape ({N + 1}, {self.nx}), got {ref.shape}")
+        p[ix["x0"]] = _shaped("x0", x0, (self.nx,))
+        goal_xy = _shaped("goal", goal)
+        if goal_xy.ndim != 1 or goal_xy.size < 2:
+            raise ValueError(
+                f"goal must be (x, y) or a pose (x, y, ...), got shape {goal_xy.shape}"
+            )
+        p[ix["goal"]] = goal_xy[:2]
+        ref = _shaped("reference", reference, (N + 1, self.nx))
         p[ix["ref"]] = ref.T.ravel(order="F")  # column k is the state at step k
-        p[ix["u_prev"]] = np.asarray(u_prev, dtype=float)
+        p[ix["u_prev"]] = _shaped("u_prev", u_prev, (self.nu,))
         if weights is None:
             weights = tuple(float(getattr(cfg, name)) for name in _WEIGHTS)
         elif len(weights) == len(_WEIGHTS) - 1:  # (w_ref, w_goal, w_u, w_du)
             weights = (*weights, cfg.slack_penalty)
-        p[ix["weights"]] = np.asarray(weights, dtype=float)
+        p[ix["weights"]] = _shaped(
+            f"weights (the {len(_WEIGHTS) - 1} or {len(_WEIGHTS)} of {', '.join(_WEIGHTS)})",
+            weights,
+            (len(_WEIGHTS),),
+        )
         A, b = _pad_halfspaces(drivable.A, drivable.b, self._md)
         p[ix["drivable_A"]] = A.ravel(order="F")
         p[ix["drivable_b"]] = b
@@ -771,7 +778,24 @@ class NMPCProblem:
     ) -> PlanResult:
         """Solve once from the primal guess ``w0`` (and multipliers, when given), with the
         configured backend (``NMPCConfig.backend``)."""
+        self._check_sizes(p, lbg, w0, lam_g0, lam_x0)
         return self.backend.solve(p, lbg, w0, lam_g0, lam_x0)
+
+    def _check_sizes(self, p: Any, lbg: Any, w0: Any, lam_g0: Any, lam_x0: Any) -> None:
+        """``ValueError`` naming a vector of another length than this problem's (CasADi's
+        message for it names none of them)."""
+        for name, vec, size in (
+            ("p", p, self.n_p),
+            ("lbg", lbg, self.n_g),
+            ("w0", w0, self.n_w),
+            ("lam_g0", lam_g0, self.n_g),
+            ("lam_x0", lam_x0, self.n_w),
+        ):
+            if vec is not None and np.size(vec) != size:
+                raise ValueError(
+                    f"{name} has {np.size(vec)} entries, this problem's has {size} "
+                    "(parameters() and initial_guess() build them)"
+                )
 
     def prepare(
         self,
@@ -789,6 +813,7 @@ class NMPCProblem:
                 "prepare/feedback split the sqp-rti backend's step; this problem's backend is "
                 f"{self.config.backend!r} (NMPCConfig(backend='sqp-rti'))"
             )
+        self._check_sizes(p, lbg, w0, lam_g0, lam_x0)
         return backend.prepare(p, lbg, w0, lam_g0, lam_x0)
 
     def feedback(self, x0: np.ndarray) -> PlanResult:
@@ -801,6 +826,19 @@ class NMPCProblem:
                 f"{self.config.backend!r} (NMPCConfig(backend='sqp-rti'))"
             )
         return backend.feedback(x0)
+
+
+def _shaped(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (when given); else ``ValueError`` naming
+    ``name`` (numpy's broadcast error names nothing, and a goal of one number was broadcast
+    to both coordinates). Non-finite entries pass: the solver reports them."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numbers, got {value!r}") from None
+    if shape is not None and arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    return arr
 
 
 def _risk_shape(cov: np.ndarray, kappa: float) -> np.ndarray:

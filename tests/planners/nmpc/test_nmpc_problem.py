@@ -345,3 +345,32 @@ def test_every_backend_keeps_the_distance_with_signed_duals(backend: Backend) ->
     assert len(solved) >= 20
     # it drove towards the walker (a failed cycle does not move it)
     assert solved[-1].states[1, 0] > 1.0
+
+
+def test_parameters_and_solve_name_a_vector_of_the_wrong_size() -> None:
+    """A wrong shape is a ValueError naming the argument: numpy's broadcast error named none,
+    a goal of one number was broadcast to both coordinates, and a w0 or p of another length
+    raised CasADi's RuntimeError from inside the solver call."""
+    cfg = NMPCConfig(horizon=4, n_ellipse_slots=0)
+    prob = NMPCProblem(DifferentialDrive(), Polygon.rectangle(1.0, 0.5), cfg)
+    area = Polygon.rectangle(20.0, 6.0)
+    x0, goal, ref, u = np.zeros(3), np.array([5.0, 0.0]), np.zeros((5, 3)), np.zeros(2)
+    bad = {
+        "x0": ((np.zeros(4), goal, ref, u), r"x0 must have shape \(3,\)"),
+        "goal": ((x0, [1.0], ref, u), r"goal must be \(x, y\)"),
+        "u_prev": ((x0, goal, ref, np.zeros(3)), r"u_prev must have shape \(2,\)"),
+        "reference": ((x0, goal, np.zeros((4, 3)), u), r"reference must have shape \(5, 3\)"),
+    }
+    for args, message in bad.values():
+        with pytest.raises(ValueError, match=message):
+            prob.parameters(*args, area)
+    with pytest.raises(ValueError, match=r"weights .* must have shape \(5,\)"):
+        prob.parameters(x0, goal, ref, u, area, weights=(1.0, 2.0, 3.0))
+    p, lbg = prob.parameters(x0, goal, ref, u, area)
+    w0 = prob.initial_guess(ref, np.zeros((4, 2)))
+    for args, name in (((p[:-1], lbg, w0), "p"), ((p, lbg, w0[:-1]), "w0")):
+        with pytest.raises(ValueError, match=rf"{name} has \d+ entries, this problem's has"):
+            prob.solve(*args)
+    with pytest.raises(ValueError, match="lam_g0 has 1 entries"):
+        prob.solve(p, lbg, w0, np.zeros(1))
+    assert prob.solve(p, lbg, w0).success
