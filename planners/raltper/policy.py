@@ -19,7 +19,7 @@ import numpy as np
 from planners.base import PerEnvPolicy, check_observation
 from planners.env_view import EnvView, Overlay, env_view
 from planners.raltper.config import RaltperConfig
-from planners.raltper.planner import RaltperPlanner
+from planners.raltper.planner import STATS_KEYS, RaltperPlanner
 from planners.raltper.resolve import ResolvedPlanner, resolve
 from raltper_gym.dynamics import VehicleModel
 from raltper_gym.envs.observation import EGO, OBSTACLES, VEHICLE_KEYS
@@ -154,10 +154,12 @@ class RaltperPolicy(PerEnvPolicy):
         check_observation(obs, self.facts.observation_space)
         pose = np.asarray(obs[EGO], dtype=float)
         last = self._last_pose[index]
-        if last is not None and not episode_start:
+        planner = self._planners[index]
+        if last is not None and planner is not None and not episode_start:
             # (the model's speed bound: a bicycle's controls are an acceleration and a steering
-            # angle, no speed)
-            reach = 3 * self.model.max_speed * self.config.nmpc.dt + 0.5
+            # angle, no speed) over the env's step, the planner's dt (the NMPC's default dt is
+            # not the env's where its config sets another)
+            reach = 3 * self.model.max_speed * planner.dt + 0.5
             if np.hypot(*(pose[:2] - last[:2])) > reach:
                 episode_start = True  # the caller reset the env without telling us
         proposal = None if self._proposals is None else self._proposals[index]
@@ -211,4 +213,6 @@ class RaltperPolicy(PerEnvPolicy):
     def stats(self) -> list[dict[str, int]]:
         """Counts per env (:data:`~planners.raltper.planner.STATS_KEYS`): solves, solver
         failures, fallbacks and what they ran, stalls, Hybrid A* searches, CPU-cap hits."""
-        return [dict(p.stats) if p is not None else {} for p in self._planners]
+        return [
+            dict(p.stats) if p is not None else dict.fromkeys(STATS_KEYS, 0) for p in self._planners
+        ]

@@ -3,12 +3,15 @@ at the first ``predict`` with a message that names what does not match."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import raltper_gym  # noqa: F401
 from planners import RaltperPolicy
+from planners.raltper.planner import STATS_KEYS
 
 
 def test_open_area_observations_given_to_a_lane_policy() -> None:
@@ -65,3 +68,27 @@ def test_filter_names_bad_proposals() -> None:
         policy.filter(obs, "go")  # type: ignore[arg-type]
     action = policy.filter(obs, np.array([[50.0, 9.0]]))  # clipped to the box, as the env does
     assert env.action_space.contains(np.asarray(action, dtype=np.float32))
+
+
+def test_a_long_env_step_is_not_taken_for_a_reset() -> None:
+    """The pose-jump test of a reset the caller did not report bounds a step by the model's
+    top speed over the env's dt: with NMPCConfig's default dt (0.1 s) instead, an env at
+    dt = 0.6 s moved farther than that in one step and its episode was restarted every few
+    steps (trackers, path and warm start dropped)."""
+    env = gym.make("RaltperLane-v0", config={"dt": 0.6})
+    obs, _ = env.reset(seed=0)
+    policy = RaltperPolicy.from_env(env, {"horizon": 10})
+    assert policy.stats() == [dict.fromkeys(STATS_KEYS, 0)]  # before the first predict too
+    starts: list[bool] = []
+    real = policy._planner
+
+    def spy(index: int, new_episode: bool) -> Any:
+        starts.append(new_episode)
+        return real(index, new_episode)
+
+    policy._planner = spy  # type: ignore[method-assign]
+    for _ in range(8):
+        action, _ = policy.predict(obs)
+        obs, *_ = env.step(action)
+    assert obs["ego"][0] > 1.5  # it drove (≥ 0.6 m a step at full speed)
+    assert not any(starts)
