@@ -23,6 +23,7 @@ behind SB3's ``predict``.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 import warnings
@@ -82,8 +83,16 @@ _TEST_SOLVES: dict[int, list[float]] = {}
 _N_TEST_SOLVES = 5
 
 
+#: backends whose solver keeps state from one solve to the next (sqp-rti's persistent PIQP
+#: solver, set up on its first QP, and its far-block and row-pattern memory): each planner
+#: solves with its own copy of the cached problem, so that its actions do not depend on
+#: the other planners of the process (another env of a vector env, an earlier episode)
+_STATEFUL_BACKENDS = frozenset({"sqp-rti"})
+
+
 def _problem(model: VehicleModel, footprint: Polygon | Disk, cfg: NMPCConfig) -> NMPCProblem:
-    """Build (or reuse) the NLP for this model, footprint and slot layout."""
+    """Build (or reuse) the NLP for this model, footprint and slot layout (the cached one,
+    never solved itself where the backend keeps state: see :func:`_own_problem`)."""
     shape_key: tuple[Any, ...]
     if isinstance(footprint, Disk):
         shape_key = ("disk", float(footprint.radius))
@@ -95,6 +104,15 @@ def _problem(model: VehicleModel, footprint: Polygon | Disk, cfg: NMPCConfig) ->
     if key not in _PROBLEMS:
         _PROBLEMS[key] = NMPCProblem(model, footprint, cfg)
     return _PROBLEMS[key]
+
+
+def _own_problem(template: NMPCProblem) -> NMPCProblem:
+    """The problem a planner solves: the cached ``template`` itself for a backend without
+    state between solves (IPOPT, fatrop: shared, as built), else a copy of it, made before
+    it ever solved (so with a solver that is set up on the planner's own first QP)."""
+    if template.config.backend in _STATEFUL_BACKENDS:
+        return copy.deepcopy(template)
+    return template
 
 
 class RaltperPlanner:
@@ -172,7 +190,9 @@ class RaltperPlanner:
             polygon_faces=max(cfg.nmpc.polygon_faces, n_faces),
             drivable_faces=max(cfg.nmpc.drivable_faces, sc.drivable.A.shape[0]),
         )
-        self.problem = _problem(self.model, self.footprint, nmpc_cfg)
+        template = _problem(self.model, self.footprint, nmpc_cfg)
+        self.problem = _own_problem(template)
+        self._speed_key = id(template)  # the speed test counts per built problem
         self._poly_slots = [
             PolygonSlot.static(p, self.N, cfg.static_margin) for p in self._static_polygons
         ]
@@ -465,8 +485,7 @@ class RaltperPlanner:
         )
 
     def _check_speed(self, cpu_ms: float) -> None:
-        key = id(self.problem)
-        seen = _TEST_SOLVES.setdefault(key, [])
+        seen = _TEST_SOLVES.setdefault(self._speed_key, [])
         if len(seen) >= _N_TEST_SOLVES:
             return
         seen.append(cpu_ms)
