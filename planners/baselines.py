@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -29,6 +30,7 @@ import numpy as np
 from planners.base import PerEnvPolicy
 from planners.env_view import env_view
 from planners.hybrid_astar import HybridAStar, HybridAStarConfig
+from planners.layered import LayeredConfig
 from planners.raltper import RaltperPolicy
 from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
 from raltper_gym.geometry import wrap_angle
@@ -88,13 +90,22 @@ class NominalMarginPolicy(RaltperPolicy):
 
 
 @dataclass
-class PathFollowerConfig:
-    """Pure pursuit along the Hybrid A* path."""
+class PathFollowerConfig(LayeredConfig):
+    """Pure pursuit along the Hybrid A* path (every field checked at construction, naming
+    it; :meth:`from_dict` builds one from plain data)."""
 
     lookahead: float = 1.5  #: look-ahead distance (m)
     speed: float = 1.5  #: cruise speed (m/s)
     slow_radius: float = 2.0  #: slow down linearly within this distance of the goal (m)
     astar: HybridAStarConfig = field(default_factory=HybridAStarConfig)
+
+    def __post_init__(self) -> None:
+        self._check_types()
+        for name in ("lookahead", "speed", "slow_radius"):
+            if not getattr(self, name) > 0:
+                raise ValueError(
+                    f"PathFollowerConfig.{name} must be > 0, got {getattr(self, name)!r}"
+                )
 
 
 class PathFollowerPolicy(PerEnvPolicy):
@@ -105,8 +116,15 @@ class PathFollowerPolicy(PerEnvPolicy):
         get_scenario: Any,
         model: VehicleModel,
         n_envs: int = 1,
-        config: PathFollowerConfig | None = None,
+        config: PathFollowerConfig | Mapping[str, Any] | None = None,
     ) -> None:
+        if isinstance(config, Mapping):
+            config = PathFollowerConfig.from_dict(config)
+        elif config is not None and not isinstance(config, PathFollowerConfig):
+            raise TypeError(
+                f"config must be a PathFollowerConfig, a dict of its fields or None, got "
+                f"{type(config).__name__}"
+            )
         self.config = config or PathFollowerConfig()
         self._get_scenario = get_scenario
         self.model = model
@@ -116,7 +134,9 @@ class PathFollowerPolicy(PerEnvPolicy):
         self.last_info: list[dict[str, Any]] = [{} for _ in range(n_envs)]
 
     @classmethod
-    def from_env(cls, env: Any, config: PathFollowerConfig | None = None) -> PathFollowerPolicy:
+    def from_env(
+        cls, env: Any, config: PathFollowerConfig | Mapping[str, Any] | None = None
+    ) -> PathFollowerPolicy:
         """A path follower for ``env`` (Gymnasium env or VecEnv)."""
         view = env_view(env).check_native_actions()
         policy = cls(view.scenario, view.model, view.num_envs, config)

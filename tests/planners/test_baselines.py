@@ -1,7 +1,8 @@
-"""The baselines built by name: RandomPolicy's seeding."""
+"""The baselines: RandomPolicy's seeding, PathFollowerPolicy's settings."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -10,7 +11,7 @@ import pytest
 
 import raltper_gym  # noqa: F401
 from planners import make_policy
-from planners.baselines import RandomPolicy
+from planners.baselines import PathFollowerConfig, PathFollowerPolicy, RandomPolicy
 
 
 def test_random_policies_on_one_env_keep_their_own_seeds() -> None:
@@ -39,3 +40,32 @@ def test_random_policy_seed_is_checked(seed: Any, error: type[Exception]) -> Non
         RandomPolicy.from_env(env, seed=seed)
     assert RandomPolicy.from_env(env, seed=np.int64(3)).seed == 3
     assert RandomPolicy.from_env(env, seed=None).seed is None
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "names"),
+    [
+        ({"speed": -1.0}, ValueError, r"PathFollowerConfig\.speed must be > 0"),
+        ({"lookahead": 0.0}, ValueError, r"PathFollowerConfig\.lookahead must be > 0"),
+        ({"lookahead": math.nan}, ValueError, r"PathFollowerConfig\.lookahead must be finite"),
+        ({"speed": "1"}, TypeError, r"PathFollowerConfig\.speed must be a number"),
+        ({"astar": {"max_expansions": 5}}, TypeError, r"PathFollowerConfig\.astar must be a"),
+    ],
+)
+def test_path_follower_config_is_checked(
+    kwargs: dict[str, Any], error: type[Exception], names: str
+) -> None:
+    """A negative speed had driven the path backwards, a NaN look-ahead was accepted and a
+    string speed failed inside the pursuit."""
+    with pytest.raises(error, match=names):
+        PathFollowerConfig(**kwargs)
+
+
+def test_path_follower_takes_a_dict_of_settings() -> None:
+    env = gym.make("RaltperLane-v0")
+    obs, _ = env.reset(seed=0)
+    policy = PathFollowerPolicy.from_env(env, {"speed": 1.0, "astar": {"max_expansions": 50}})
+    assert policy.config.speed == 1.0 and policy.config.astar.max_expansions == 50
+    assert policy.predict(obs)[0][0] == pytest.approx(1.0)
+    with pytest.raises(TypeError, match="PathFollowerConfig, a dict of its fields or None"):
+        PathFollowerPolicy.from_env(env, 3)  # type: ignore[arg-type]
