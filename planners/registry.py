@@ -66,6 +66,10 @@ def make_policy(
     (:func:`planners.rl.observation_config`). Raises ``ValueError`` for an unknown name or
     setting, ``FileNotFoundError`` for a missing model.
     """
+    if not isinstance(name, str):
+        raise TypeError(
+            f"policy name must be a string (one of {', '.join(POLICY_NAMES)}), got {name!r}"
+        )
     if name in MPC_POLICIES:
         return MPC_POLICIES[name].from_env(env, config)
     if name == "astar":

@@ -69,3 +69,12 @@ def test_path_follower_takes_a_dict_of_settings() -> None:
     assert policy.predict(obs)[0][0] == pytest.approx(1.0)
     with pytest.raises(TypeError, match="PathFollowerConfig, a dict of its fields or None"):
         PathFollowerPolicy.from_env(env, 3)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", [3, None, ["raltper"]])
+def test_make_policy_refuses_a_name_that_is_not_a_string(name: Any) -> None:
+    """(an int or None raised AttributeError "'int' object has no attribute 'startswith'",
+    a list "unhashable type")"""
+    env = gym.make("RaltperLane-v0")
+    with pytest.raises(TypeError, match="policy name must be a string"):
+        make_policy(name, env)
