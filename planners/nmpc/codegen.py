@@ -8,9 +8,10 @@ version and the compiler flags). A later build of the same problem finds the lib
 and loads it without compiling; a changed problem has another hash, so it is compiled anew.
 
 The cache folder is the caller's, else ``$RALTPER_CACHE_DIR``, else ``~/.cache/raltper_gym``
-(subfolder ``nmpc``). Without a working compiler (none found, or compiling fails) a
-``RuntimeWarning`` says so and :func:`compiled_library` returns None: the caller keeps its
-uncompiled (virtual machine) functions, which give the same results, slower.
+(subfolder ``nmpc``). Without a working compiler (none found, or compiling fails) or a
+writable cache folder, a ``RuntimeWarning`` says so and :func:`compiled_library` returns
+None: the caller keeps its uncompiled (virtual machine) functions, which give the same
+results, slower.
 """
 
 from __future__ import annotations
@@ -91,8 +92,8 @@ def compiled_library(
     ``prefix`` names the library (``{prefix}_{hash}.so``), the hash of ``key`` (the NMPC
     passes a serialisation of its NLP and settings) and of the functions' structure (names,
     input and output sparsity, number of operations).
-    Returns None, with a ``RuntimeWarning``, when no compiler works; the caller then keeps
-    its functions.
+    Returns None, with a ``RuntimeWarning``, when no compiler works or the cache folder
+    cannot be written; the caller then keeps its functions.
     """
     cc = compiler()
     if cc is None or not (os.path.isfile(cc) and os.access(cc, os.X_OK)):
@@ -111,7 +112,22 @@ def compiled_library(
     lib = out / f"{prefix}_{_digest(prefix, whole, cc)}.so"
     if lib.is_file():
         return CompiledLibrary(lib, "cached")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        writable = os.access(out, os.W_OK)
+    except OSError as err:
+        writable, reason = False, str(err)
+    else:
+        reason = "not writable"
+    if not writable:
+        warnings.warn(
+            f"NMPC codegen: cannot write the cache folder {out} ({reason}); using the "
+            "uncompiled CasADi functions (set NMPCConfig.codegen_dir or $RALTPER_CACHE_DIR "
+            "to a writable folder for compiled ones)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return None
     with tempfile.TemporaryDirectory(prefix="raltper_codegen_") as tmp:
         name = f"{prefix}.c"
         gen = ca.CodeGenerator(name, {"with_header": False})

@@ -134,6 +134,17 @@ def test_a_failing_compiler_warns_and_keeps_the_functions(
     assert _solve(prob).success
 
 
+def test_an_unwritable_cache_folder_warns_and_keeps_the_functions(tmp_path: Path) -> None:
+    """A cache folder that cannot be made (here: under a file) had raised FileNotFoundError /
+    NotADirectoryError at the first predict; it is handled as a missing compiler is."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    with pytest.warns(RuntimeWarning, match="cannot write the cache folder .*codegen_dir"):
+        prob = _problem(blocker, backend="fatrop", horizon=4)
+    assert prob.backend.codegen_status == "fallback"
+    assert _solve(prob).success
+
+
 def test_cache_folder_from_the_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("RALTPER_CACHE_DIR", str(tmp_path / "env"))
     assert codegen.cache_dir() == tmp_path / "env" / "nmpc"
