@@ -6,6 +6,7 @@ import math
 import subprocess
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -329,6 +330,32 @@ def test_config_rejects_bad_values() -> None:
         HybridAStarConfig(reverse_penalty=0.5)
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "error", "names"),
+    [
+        ({"heading_bins": 2.5}, TypeError, "HybridAStarConfig.heading_bins must be an int"),
+        ({"n_steer": 5.0}, TypeError, "HybridAStarConfig.n_steer must be an int"),
+        ({"allow_reverse": 1}, TypeError, "HybridAStarConfig.allow_reverse must be True or"),
+        ({"swept_check": "no"}, TypeError, "HybridAStarConfig.swept_check must be True or"),
+        ({"xy_resolution": "0.5"}, TypeError, "HybridAStarConfig.xy_resolution must be a num"),
+        ({"reverse_penalty": math.nan}, ValueError, "HybridAStarConfig.reverse_penalty must be"),
+        ({"goal_xy_tolerance": math.nan}, ValueError, "HybridAStarConfig.goal_xy_tolerance"),
+        ({"heuristic_weight": math.inf}, ValueError, "HybridAStarConfig.heuristic_weight"),
+        ({"suboptimality": math.nan}, ValueError, "HybridAStarConfig.suboptimality"),
+        ({"goal_heading_tolerance": "0.1"}, TypeError, "goal_heading_tolerance"),
+    ],
+)
+def test_config_checks_every_field_type(
+    kwargs: dict[str, Any], error: type[Exception], names: str
+) -> None:
+    """Every field is type-checked naming it, as RaltperConfig's and NMPCConfig's are (a float
+    count, a truthy string or NaN had been accepted, a string length crashed in math)."""
+    with pytest.raises(error, match=names):
+        HybridAStarConfig(**kwargs)
+    assert HybridAStarConfig(suboptimality=math.inf).suboptimality == math.inf  # the default
+    assert HybridAStarConfig(allow_reverse=np.True_, heading_bins=np.int64(36)).heading_bins == 36
+
+
 # --- helpers ----------------------------------------------------------------------------------
 
 
@@ -355,3 +382,29 @@ def _dead_end_corridor(size: float = 12.0) -> Scenario:
         ),
         size,
     )
+
+
+@pytest.mark.parametrize(
+    ("start", "goal", "names"),
+    [
+        ([2.0, 2.0], [10.0, 10.0, 0.0], "start must be a pose"),
+        ([2.0, 2.0, 0.0], [10.0, 10.0], "goal must be a pose"),
+        ("ab", [10.0, 10.0, 0.0], "start must be a pose"),
+        (None, [10.0, 10.0, 0.0], "start must be a pose"),
+        ([2.0, 2.0, 0.0], [10.0, 10.0, math.inf], "goal must be a finite pose"),
+    ],
+)
+def test_plan_names_a_bad_pose(scenario: Scenario, start: Any, goal: Any, names: str) -> None:
+    """A pose that is not 3 finite numbers is refused naming it (a 2-vector had raised
+    numpy's "cannot reshape array of size 2 into shape (3,)", a NaN heuristic pose
+    "cannot convert float NaN to integer")."""
+    planner = HybridAStar.from_scenario(scenario)
+    with pytest.raises(ValueError, match=names):
+        planner.plan(start, goal)
+    with pytest.raises(ValueError, match="pose must be a finite pose"):
+        planner.heuristic([math.nan, 2.0, 0.0], [10.0, 10.0, 0.0])
+
+
+def test_planner_config_must_be_a_config(scenario: Scenario) -> None:
+    with pytest.raises(TypeError, match=r"HybridAStarConfig\.from_dict"):
+        HybridAStar.from_scenario(scenario, {"max_expansions": 5})  # type: ignore[arg-type]
