@@ -31,6 +31,7 @@ from planners.base import PerEnvPolicy
 from planners.env_view import env_view
 from planners.hybrid_astar import HybridAStar, HybridAStarConfig
 from planners.layered import LayeredConfig
+from planners.presets import CentreBicycle, preset
 from planners.raltper import RaltperPolicy
 from raltper_gym.dynamics import DifferentialDrive, KinematicBicycle, VehicleModel
 from raltper_gym.geometry import wrap_angle
@@ -137,9 +138,21 @@ class PathFollowerPolicy(PerEnvPolicy):
     def from_env(
         cls, env: Any, config: PathFollowerConfig | Mapping[str, Any] | None = None
     ) -> PathFollowerPolicy:
-        """A path follower for ``env`` (Gymnasium env or VecEnv)."""
+        """A path follower for ``env`` (Gymnasium env or VecEnv), searching with the Hybrid A*
+        settings of the env's planner preset (:mod:`planners.presets`: the parking lot's
+        turning radius and reverse gear), as RALTPER's path search does, under the fields
+        ``config`` sets."""
         view = env_view(env).check_native_actions()
-        policy = cls(view.scenario, view.model, view.num_envs, config)
+        if isinstance(config, Mapping):
+            config = PathFollowerConfig.from_dict(config)
+        chosen = preset(view.preset_name)
+        astar = chosen.settings.get("astar")
+        if astar and (config is None or isinstance(config, PathFollowerConfig)):
+            base = PathFollowerConfig.from_dict({"astar": dict(astar)})
+            config = base if config is None else config.layered_on(base)
+        # the model RALTPER plans with (the parking lot's: highway-env's centre bicycle)
+        model = view.model if chosen.model is None else chosen.model(view.model)
+        policy = cls(view.scenario, model, view.num_envs, config)
         policy._view = view  # episode starts the caller does not pass (PerEnvPolicy)
         return policy
 
@@ -188,7 +201,11 @@ class PathFollowerPolicy(PerEnvPolicy):
         if isinstance(self.model, KinematicBicycle):
             v = float(x[3])
             a = (direction * speed - v) / 1.0
-            delta = math.atan(self.model.wheelbase * curvature)
+            lw = self.model.wheelbase * curvature
+            if isinstance(self.model, CentreBicycle):  # θ̇ = 2 v sin β / L, tan δ = 2 tan β
+                delta = math.atan(2.0 * math.tan(math.asin(max(-1.0, min(1.0, lw / 2.0)))))
+            else:  # the rear axle's: θ̇ = v tan δ / L
+                delta = math.atan(lw)
             return np.clip(np.array([a, direction * delta]), lo, hi)
         raise TypeError(f"unsupported vehicle model {type(self.model).__name__}")
 

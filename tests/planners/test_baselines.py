@@ -78,3 +78,45 @@ def test_make_policy_refuses_a_name_that_is_not_a_string(name: Any) -> None:
     env = gym.make("RaltperLane-v0")
     with pytest.raises(TypeError, match="policy name must be a string"):
         make_policy(name, env)
+
+
+def test_the_path_follower_searches_with_the_env_presets_settings() -> None:
+    """``astar`` sees RALTPER's resolved path search and planning model: on the parking lot
+    the preset's turning radius (about 6 m; the defaults' 2 m gave paths the car cannot
+    drive), reverse gear and margin, and highway-env's centre bicycle; the user's fields
+    still win, key by key."""
+    pytest.importorskip("highway_env")
+    from planners.presets import CentreBicycle, preset
+
+    env = gym.make("RaltperParking-v0")
+    settings = preset("parking").settings["astar"]
+    policy = make_policy("astar", env)
+    assert isinstance(policy, PathFollowerPolicy)
+    astar = policy.config.astar
+    assert astar.min_turn_radius == pytest.approx(settings["min_turn_radius"])
+    assert astar.allow_reverse is True and astar.collision_margin == settings["collision_margin"]
+    assert isinstance(policy.model, CentreBicycle)
+    mine = PathFollowerPolicy.from_env(env, {"speed": 1.0, "astar": {"collision_margin": 0.5}})
+    assert mine.config.speed == 1.0 and mine.config.astar.collision_margin == 0.5
+    assert mine.config.astar.min_turn_radius == pytest.approx(settings["min_turn_radius"])
+    lane = make_policy("astar", gym.make("RaltperLane-v0"))  # the paper preset sets none
+    assert isinstance(lane, PathFollowerPolicy) and lane.config == PathFollowerConfig()
+
+
+def test_pursuit_steers_the_centre_bicycle_onto_the_arc() -> None:
+    """For highway-env's centre bicycle the steering that drives an arc of curvature κ
+    solves ``2 sin β / L = κ`` with ``tan δ = 2 tan β``, not the rear axle's ``tan δ = L κ``."""
+    pytest.importorskip("highway_env")
+    env = gym.make("RaltperParking-v0")
+    policy = make_policy("astar", env)
+    assert isinstance(policy, PathFollowerPolicy)
+    radius, wheelbase = 8.0, policy.model.wheelbase
+    # a forward arc to the left through the ego at the origin, heading +x, at 1 m/s
+    s = np.linspace(0.0, 3.0, 61) / radius
+    path = np.column_stack((radius * np.sin(s), radius * (1 - np.cos(s)), s, np.ones_like(s)))
+    policy._paths[0], policy._index[0] = path, 0
+    _, delta = policy._pursuit(0, np.array([0.0, 0.0, 0.0, 1.0]))
+    beta = math.atan(math.tan(delta) / 2.0)
+    chord = float(np.hypot(*path[np.argmax(np.hypot(path[:, 0], path[:, 1]) >= 1.5), :2]))
+    alpha = math.asin(chord / (2 * radius))  # the look-ahead point's bearing on the arc
+    assert 2 * math.sin(beta) / wheelbase == pytest.approx(2 * math.sin(alpha) / chord, rel=1e-6)
