@@ -110,14 +110,15 @@ class PerEnvPolicy(ABC):
         """SB3-style ``predict``: actions for a (batched or single) Dict observation.
 
         Raises ``TypeError`` for a flattened observation and ``ValueError`` for a batch of
-        another size than the policy was built for.
+        another size than the policy was built for. ``episode_start`` is one flag per env
+        (SB3's array), or one bool for a single env.
         """
         per_env, batched = split_observation(observation)
         if len(per_env) != self.n_envs:
             raise ValueError(
                 f"policy was built for {self.n_envs} envs, got {len(per_env)} observations"
             )
-        starts = [episode_start is not None and bool(episode_start[i]) for i in range(self.n_envs)]
+        starts = _episode_starts(episode_start, self.n_envs)
         if self._view is not None:
             counts = [self._view.episode_count(i) for i in range(self.n_envs)]
             seen = self._seen_counts or [None] * self.n_envs
@@ -139,3 +140,19 @@ class PerEnvPolicy(ABC):
 
     def _after_predict(self) -> None:  # noqa: B027 - an optional hook, not abstract
         """Called once per ``predict`` after every env acted (e.g. to draw overlays)."""
+
+
+def _episode_starts(episode_start: Any, n_envs: int) -> list[bool]:
+    """``episode_start`` as one flag per env: None (none), one bool (a single env), or a
+    sequence of ``n_envs`` flags; ``ValueError`` for another count."""
+    if episode_start is None:
+        return [False] * n_envs
+    flags = np.asarray(episode_start)
+    if flags.dtype == object or not (flags.dtype == bool or np.issubdtype(flags.dtype, np.number)):
+        raise TypeError(f"episode_start must be bools (one per env) or None, got {episode_start!r}")
+    flags = flags.reshape(-1) if flags.ndim else flags.reshape(1)
+    if flags.size != n_envs:
+        raise ValueError(
+            f"episode_start has {flags.size} flags for a policy of {n_envs} envs: give one per env"
+        )
+    return [bool(f) for f in flags]

@@ -12,6 +12,7 @@ bounds the probability of a collision at that step by α, with
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Literal
 
@@ -121,6 +122,11 @@ def split_budget(beta: float, pairs: int, reachable: int, far_share: float) -> t
     the uniform split ``β / pairs``. ``far_share`` in (0, 1].
     """
     b = check_alpha(beta, "beta")
+    for name, count in (("pairs", pairs), ("reachable", reachable)):
+        if isinstance(count, bool) or not isinstance(count, numbers.Integral):
+            raise TypeError(f"{name} must be an integer, got {count!r}")
+    if isinstance(far_share, bool) or not isinstance(far_share, numbers.Real):
+        raise TypeError(f"far_share must be a number, got {far_share!r}")
     if pairs < 1 or not 0 <= reachable <= pairs:
         raise ValueError(f"need pairs >= 1 and 0 <= reachable <= pairs, got {pairs}, {reachable}")
     if not 0.0 < far_share <= 1.0:

@@ -124,3 +124,11 @@ def test_the_budget_split_refuses_bad_counts() -> None:
         split_budget(0.05, 10, 5, 0.0)
     with pytest.raises(ValueError, match="beta must lie"):
         split_budget(1.5, 10, 5, 1e-3)
+    # a fractional count broke the sum to β; a string share failed inside the comparison
+    with pytest.raises(TypeError, match="pairs must be an integer"):
+        split_budget(0.05, 2.5, 1, 1e-3)
+    with pytest.raises(TypeError, match="reachable must be an integer"):
+        split_budget(0.05, 10, True, 1e-3)
+    with pytest.raises(TypeError, match="far_share must be a number"):
+        split_budget(0.05, 10, 5, "0.1")
+    assert split_budget(0.05, np.int64(10), np.int64(5), 1e-3) == split_budget(0.05, 10, 5, 1e-3)
