@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from raltper_gym.dynamics import DifferentialDrive
-from raltper_gym.envs.common import CommonEnvMixin, check_action
+from raltper_gym.envs.common import CommonEnvMixin, check_action, check_finite
 from raltper_gym.envs.observation import (
     EGO,
     GOAL,
@@ -103,9 +103,7 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
         }
 
     def _validate(self, cfg: dict[str, Any]) -> None:
-        for key, value in cfg.items():
-            if isinstance(value, float) and not math.isfinite(value) and key not in _MAY_BE_INF:
-                raise ValueError(f"config[{key!r}] must be finite, got {value!r}")
+        check_finite(cfg, may_be_inf=_MAY_BE_INF)
         positive = ("dt", "v_max", "omega_max", "ego_length", "ego_width", "goal_tolerance")
         for key in positive:
             if not float(cfg[key]) > 0:

@@ -9,7 +9,7 @@ are in :mod:`raltper_gym.envs.observation`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any, ClassVar
 
@@ -23,7 +23,7 @@ from raltper_gym.geometry import Ellipse
 from raltper_gym.scenarios import Scenario
 from raltper_gym.sensors import RangeSensor
 
-__all__ = ["CommonEnvMixin", "check_action"]
+__all__ = ["CommonEnvMixin", "check_action", "check_finite"]
 
 
 def check_action(action: Any, space: spaces.Box) -> np.ndarray:
@@ -53,6 +53,29 @@ def check_action(action: Any, space: spaces.Box) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite, got {a.tolist()} (NaN or inf)")
     return a
+
+
+def check_finite(cfg: Mapping[str, Any], may_be_inf: Collection[str] = ()) -> None:
+    """Raise ``ValueError`` naming the key (``config['dt']``, ``config['reward']['time']``,
+    ``config['crossing_speed'][1]``) where a float of the merged ``cfg``, nested mappings'
+    values and lists' items included, is inf; the top-level keys in ``may_be_inf`` are
+    skipped (the merge has refused NaN already)."""
+    for key, value in cfg.items():
+        if key not in may_be_inf:
+            _check_finite(value, f"config[{key!r}]")
+
+
+def _check_finite(value: Any, name: str) -> None:
+    """:func:`check_finite` of one value named ``name``."""
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            _check_finite(item, f"{name}[{key!r}]")
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            _check_finite(item, f"{name}[{i}]")
 
 
 class CommonEnvMixin:

@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium import spaces
 
 from raltper_gym.dynamics import KinematicBicycle
-from raltper_gym.envs.common import CommonEnvMixin, check_action
+from raltper_gym.envs.common import CommonEnvMixin, check_action, check_finite
 from raltper_gym.envs.observation import (
     EGO,
     GOAL,
@@ -53,6 +53,10 @@ __all__ = [
 ACCELERATION_RANGE: tuple[float, float] = (-5.0, 5.0)
 #: highway-env's default ``ContinuousAction.STEERING_RANGE`` (rad)
 STEERING_RANGE: tuple[float, float] = (-math.pi / 4, math.pi / 4)
+
+#: config keys for which inf is meaningful (every other float must be finite): no detection
+#: or perception limit, no top speed; highway_config is highway-env's to check
+_MAY_BE_INF = frozenset({"detection_range", "perception_distance", "speed_range", "highway_config"})
 
 #: highway-env config keys that the wrappers set themselves (own keys or fixed choices)
 _MANAGED_KEYS = frozenset(
@@ -237,6 +241,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
         return {"highway_config": dict}
 
     def _validate(self, cfg: dict[str, Any]) -> None:
+        check_finite(cfg, may_be_inf=_MAY_BE_INF)
         for key in ("dt", "simulation_frequency", "steering_max"):
             if not float(cfg[key]) > 0:
                 raise ValueError(f"config[{key!r}] must be > 0, got {cfg[key]!r}")
