@@ -304,15 +304,22 @@ class RaltperEnv(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray]):
             obstacles[:n] = meas[:n]
             mask[:n] = 1
             lo, hi = self._obs_low, self._obs_high
-            if obstacles.min() < lo.min() or obstacles.max() > hi.max():
+            # per axis: the box is not square (the lane's y range is far narrower than its x's)
+            if (obstacles[:n] < lo).any() or (obstacles[:n] > hi).any():
                 obstacles[:n] = np.clip(meas[:n], lo, hi)
             if self._detection_range is not None:
                 true = self._world.true(self._k)[:n]
                 hidden = np.hypot(true[:, 0] - s[0], true[:, 1] - s[1]) > self._detection_range
                 obstacles[:n][hidden] = 0.0
                 mask[:n][hidden] = 0
+        ego = np.array((s[0], s[1], s[2]), dtype=np.float32)
+        lo, hi = self._obs_low, self._obs_high
+        if not (lo[0] <= s[0] <= hi[0] and lo[1] <= s[1] <= hi[1]):
+            # driven off beyond the box (after its episode ended, or v_max * dt beyond the
+            # box's margin): the position is clipped into it, as the measurements are
+            ego[:2] = np.clip(s[:2], lo, hi)
         out: dict[str, np.ndarray] = {
-            EGO: np.array((s[0], s[1], s[2]), dtype=np.float32),
+            EGO: ego,
             GOAL: self._goal_obs.copy(),
             OBSTACLES: obstacles,
             OBSTACLES_MASK: mask,

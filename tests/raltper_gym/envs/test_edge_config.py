@@ -50,6 +50,47 @@ def test_an_infinite_range_is_refused_by_name(env_id: str, key: str) -> None:
         gym.make(env_id, config={key: [0.5, math.inf]})
 
 
+def test_a_walker_beyond_the_lane_box_across_stays_in_the_space() -> None:
+    """The measurement clip compared the (K, 2) slots with the box's smallest low and largest
+    high over both axes, so a crossing pedestrian 51.5 m off the lane's centre line (beyond
+    the y box, within the x range) was not clipped: out of the observation space."""
+    env = gym.make(
+        "RaltperCrossing-v0",
+        config={"max_steps": 500, "crossing_speed": [1.6, 1.6], "crossing_x": [20.0, 20.0]},
+        max_episode_steps=500,
+    )
+    obs, _ = env.reset(seed=0)
+    space = env.observation_space
+    for _ in range(400):  # 1.6 m/s × 40 s = 64 m across: well beyond the 51.5 m box
+        obs, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))
+        assert space.contains(obs), obs["obstacles"]
+        assert not (term or trunc)
+    assert abs(info["true_obstacles"][0, 1]) > 55.0
+
+
+@pytest.mark.parametrize("env_id", WALKER_IDS)
+def test_the_ego_driving_off_stays_in_the_space(env_id: str) -> None:
+    """The ego's pose was not clipped into the box (the measurements were): stepping on after
+    leaving the area, the observation left the space."""
+    env = gym.make(env_id).unwrapped  # no TimeLimit, no order enforcing: step on
+    obs, _ = env.reset(seed=0)
+    for _ in range(1000):  # 2 m/s × 100 s = 200 m, beyond the box's 50 m margin
+        obs, *_ = env.step(np.array([2.0, 0.0], dtype=np.float32))
+        assert env.observation_space.contains(obs), obs["ego"]
+    box = env.observation_space["ego"]
+    assert env._state[0] > box.high[0] + 50  # the true pose is far beyond the box
+    assert obs["ego"][0] == box.high[0]
+
+
+@pytest.mark.parametrize("env_id", WALKER_IDS)
+def test_a_step_longer_than_the_margin_stays_in_the_space(env_id: str) -> None:
+    env = gym.make(env_id, config={"v_max": 1e6})
+    obs, _ = env.reset(seed=0)
+    obs, _, term, _, info = env.step(np.array([1e6, 0.0], dtype=np.float32))
+    assert term and info["offroad"]
+    assert env.observation_space.contains(obs)
+
+
 @pytest.mark.parametrize("env_id", DYNAMIC_WALKER_IDS)
 def test_the_high_noise_levels_are_accepted_by_every_walker_env(env_id: str) -> None:
     env = gym.make(
