@@ -18,6 +18,9 @@ from scipy.signal import lfilter
 
 from raltper_gym.scenarios import PedestrianModel
 
+#: a step count no episode reaches (the cap of the set-off steps)
+_NEVER = float(2**62)
+
 __all__ = ["PedestrianWorld"]
 
 
@@ -71,7 +74,11 @@ class PedestrianWorld:
         self._s = s0.copy()  # along-track coordinate now (m)
         self._c = np.sum(start[g] * self._cross, axis=1)  # cross-track coordinate now (m)
         #: the last step at which each general model still stands at its start
-        self._wait = np.array([max(0, round(m.start_time / self.dt)) for m in models], dtype=int)
+        # (capped: a set-off time beyond 2**62 steps, e.g. with a tiny dt, is never, and does
+        # not overflow the int array)
+        self._wait = np.array(
+            [max(0, round(min(m.start_time / self.dt, _NEVER))) for m in models], dtype=np.int64
+        )
         length = np.array(
             [np.inf if m.route_length is None else m.route_length for m in models], dtype=float
         )

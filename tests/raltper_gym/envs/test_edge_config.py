@@ -50,6 +50,17 @@ def test_an_infinite_range_is_refused_by_name(env_id: str, key: str) -> None:
         gym.make(env_id, config={key: [0.5, math.inf]})
 
 
+@pytest.mark.parametrize("env_id", ["RaltperCrossing-v0", "RaltperOpenAreaDynamic-v0"])
+def test_a_set_off_time_of_more_steps_than_an_int_holds(env_id: str) -> None:
+    """A tiny dt (1e-300 s) made the set-off step count overflow at reset (OverflowError:
+    Python int too large to convert to C long); the walker now waits for good."""
+    env = gym.make(env_id, config={"dt": 1e-300})
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    obs, *_ = env.step(np.zeros(2, dtype=np.float32))
+    assert env.observation_space.contains(obs)
+
+
 def test_a_walker_beyond_the_lane_box_across_stays_in_the_space() -> None:
     """The measurement clip compared the (K, 2) slots with the box's smallest low and largest
     high over both axes, so a crossing pedestrian 51.5 m off the lane's centre line (beyond
