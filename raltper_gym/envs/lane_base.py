@@ -45,6 +45,12 @@ class LaneBaseEnv(RaltperEnv):
         self._validate_walkers(cfg)
         if float(cfg["pedestrian_radius"]) <= 0:
             raise ValueError("config['pedestrian_radius'] must be > 0")
+        if 2 * float(cfg["pedestrian_radius"]) >= float(cfg["lane_width"]):
+            raise ValueError(
+                f"config['pedestrian_radius'] = {cfg['pedestrian_radius']} m must be < "
+                f"lane_width / 2 = {float(cfg['lane_width']) / 2:g} m: the pedestrian's disk "
+                "must fit in the lane"
+            )
         if float(cfg["lane_width"]) <= float(cfg["ego_width"]):
             raise ValueError(
                 f"lane_width ({cfg['lane_width']} m) must exceed ego_width "

@@ -61,6 +61,19 @@ def test_a_set_off_time_of_more_steps_than_an_int_holds(env_id: str) -> None:
     assert env.observation_space.contains(obs)
 
 
+@pytest.mark.parametrize("env_id", ["RaltperLane-v0", "RaltperLaneErratic-v0"])
+def test_a_pedestrian_wider_than_the_lane_names_its_radius(env_id: str) -> None:
+    """The message named pedestrian_y and asked for |pedestrian_y| <= a negative number."""
+    with pytest.raises(ValueError, match=r"config\['pedestrian_radius'\].*lane_width / 2"):
+        gym.make(env_id, config={"pedestrian_radius": 1e6})
+
+
+def test_a_crossing_pedestrian_wider_than_the_lane_is_refused() -> None:
+    """It was accepted: a 1e6 m disk that touched the ego at once."""
+    with pytest.raises(ValueError, match=r"config\['pedestrian_radius'\]"):
+        gym.make("RaltperCrossing-v0", config={"pedestrian_radius": 1e6})
+
+
 def test_a_walker_beyond_the_lane_box_across_stays_in_the_space() -> None:
     """The measurement clip compared the (K, 2) slots with the box's smallest low and largest
     high over both axes, so a crossing pedestrian 51.5 m off the lane's centre line (beyond
