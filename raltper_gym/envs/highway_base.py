@@ -10,6 +10,7 @@ never when :mod:`raltper_gym` registers the ids.
 
 from __future__ import annotations
 
+import copy
 import math
 from abc import abstractmethod
 from collections.abc import Sequence
@@ -159,7 +160,7 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
             float(cfg["acceleration_range"][1]),
         )
         self.steering_range = (-float(cfg["steering_max"]), float(cfg["steering_max"]))
-        self._hw = import_highway_env()
+        import_highway_env()  # an ImportError naming the fix when highway-env is missing
         inner_cls = self._highway_env_class()
         extra = cfg["highway_config"] or {}
         valid = set(inner_cls.default_config()) - _MANAGED_KEYS
@@ -549,6 +550,17 @@ class HighwayEnvBase(CommonEnvMixin, gym.Env[dict[str, np.ndarray], np.ndarray])
 
     def close(self) -> None:
         self._inner.close()
+
+    def __getstate__(self) -> dict[str, Any]:
+        # highway-env's viewer holds pygame surfaces, which do not pickle: once the env has
+        # rendered, the state is a deep copy, in which the inner env is viewer-less
+        # (highway-env's own __deepcopy__), so that a copy draws its own frames, as the walker
+        # envs' copies do; one copy of the whole state, so that the slots' vehicles stay the
+        # copied road's
+        state = super().__getstate__()
+        if getattr(state.get("_inner"), "viewer", None) is not None:
+            state = copy.deepcopy(state)
+        return state
 
 
 def vehicle_rectangle(vehicle: Any) -> Polygon:
