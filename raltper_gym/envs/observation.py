@@ -57,10 +57,11 @@ whenever it leaves range. ``info`` (``clearance``, ``collision``, ``true_obstacl
 uses the true positions.
 
 Bounds of the boxes: positions lie in the drivable area's bounding box widened by
-:data:`POSITION_MARGIN` on every side (:func:`position_box`; measurements beyond it are
-clipped), headings in ``[-π, π]``; the vehicle ego's speed lies in ``speed_range`` widened by
-:data:`SPEED_MARGIN` (:func:`vehicle_ego_box`), the other cars' speeds in ``±``
-:func:`obstacle_speed_bound`, sizes in ``[0, MAX_SIZE]`` and ids in ``[-1, max_id]``.
+:data:`POSITION_MARGIN` on every side (:func:`position_box`; measurements and the ego's
+position beyond it are clipped), headings in ``[-π, π]``; the vehicle ego's speed lies in
+``speed_range`` widened by :data:`SPEED_MARGIN` (:func:`vehicle_ego_box`), the other cars'
+speeds in ``±`` :func:`obstacle_speed_bound`, sizes in ``[0, MAX_SIZE]`` and ids in
+``[-1, max_id]``.
 """
 
 from __future__ import annotations
