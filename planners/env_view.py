@@ -52,8 +52,8 @@ class EnvView(ABC):
         self._counts: bool | None = None  #: whether the env(s) count their episodes
 
     # a copy of a policy acts in the same env(s): the view is shared, not copied (a copied env
-    # would keep the scenario of the episode it was copied in, and SB3's VecEnvs and highway-env
-    # envs do not copy at all)
+    # would keep the scenario of the episode it was copied in, and SB3's subprocess VecEnvs
+    # do not copy at all)
     def __deepcopy__(self, memo: dict[int, Any]) -> EnvView:
         memo[id(self)] = self
         return self
