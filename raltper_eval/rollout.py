@@ -366,6 +366,9 @@ def run_episode(
             poses.append(np.asarray(obs["ego"], dtype=float).copy())
             ret += float(reward)
             k += 1
+        world.complete(
+            env, np.clip(np.zeros(space.shape or (), dtype=float), low, high).astype(space.dtype)
+        )
     except Exception as err:
         row["status"] = "error"
         row["error"] = one_line(err)

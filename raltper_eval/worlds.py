@@ -55,7 +55,8 @@ def true_centres(info: Mapping[str, Any]) -> np.ndarray:
 class WorldHash:
     """The id of an episode's world: its scenario and the first :data:`WORLD_STEPS` steps of
     its obstacle stream (true centres ``info["true_obstacles"]`` and the measured, masked
-    ``obs["obstacles"]``). Two seeds share an id when they draw the same world (a static map
+    ``obs["obstacles"]``; an episode that ends sooner is completed past its end by
+    :meth:`complete`). Two seeds share an id when they draw the same world (a static map
     without noise, e.g. the paper's open area, is one world whatever the seed)."""
 
     def __init__(self, scenario: Any) -> None:
@@ -75,6 +76,26 @@ class WorldHash:
             mask = np.asarray(obs.get("obstacles_mask", np.ones(len(meas))), bool)
             _canonical(meas[mask], parts)
         self._h.update(b"".join(parts))
+
+    @property
+    def missing(self) -> int:
+        """Steps still to add before the id is complete (0 once it covers the reset and
+        :data:`WORLD_STEPS` steps)."""
+        return max(0, WORLD_STEPS + 1 - self._steps)
+
+    def complete(self, env: Any, action: Any) -> None:
+        """Add the :attr:`missing` steps of an episode that ended (or was cut) before
+        :data:`WORLD_STEPS` steps by stepping its ``env`` on past the end with ``action``
+        held (the zero action). The obstacle stream does not wait for the ego, so the id
+        stays that of the seed's world, whenever the episode ended; without this an episode
+        that ended early had an id of its own. An env that refuses to step leaves the id
+        as it is."""
+        try:
+            while self.missing:
+                obs, _, _, _, info = env.step(action)
+                self.add(obs, info)
+        except Exception:  # the id stays partial, deterministically
+            return
 
     def hexdigest(self) -> str:
         return self._h.hexdigest()[:16]
