@@ -249,6 +249,19 @@ def _check(
     for b in bounds:
         if b not in ("ellipse", "halfspace"):
             raise ValueError(f"unknown risk bound {b!r}; choose from ellipse, halfspace")
+    # a value given twice ran its cells twice, each summarized over both copies' rows
+    for flag, values in (
+        ("--alpha", [float(a) for a in alphas]),
+        ("--tracker", trackers),
+        ("--risk-bound", bounds),
+    ):
+        twice = next((v for i, v in enumerate(values) if v in values[:i]), None)
+        if twice is not None:
+            raise ValueError(
+                f"{flag} lists {twice:g} twice; give each value once"
+                if isinstance(twice, float)
+                else f"{flag} lists {twice} twice; give each value once"
+            )
     check_count(episodes, "--episodes")
 
 

@@ -195,3 +195,29 @@ def test_a_highway_without_cars_is_refused(
     assert not (tmp_path / "out").exists()
     with pytest.raises(ValueError, match="has no dynamic obstacles with this --env-config"):
         calibrate("RaltperHighway-v0", [0.1], 1, env_config={"vehicles_count": 0})
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "flag"),
+    [
+        ({"alphas": [0.05, 0.05]}, "--alpha"),
+        ({"alphas": [0.05], "trackers": ["kf", "kf"]}, "--tracker"),
+        ({"alphas": [0.05], "risk_bounds": ["ellipse", "ellipse"]}, "--risk-bound"),
+    ],
+)
+def test_a_value_given_twice_is_refused(
+    kwargs: dict[str, Any], flag: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A repeated α, tracker or bound ran its cell twice and summarized each copy over both
+    copies' rows: `--alpha 0.05,0.05 --episodes 1` reported 2 cells of 2 episodes each (a
+    narrower interval than 1 episode gives). It is refused, as evaluate's --alpha is."""
+    monkeypatch.setattr(calibrate_module, "calibration_episode", _no_episode)
+    with pytest.raises(ValueError, match=f"{flag} lists .* twice"):
+        calibrate("RaltperLane-v0", episodes=1, backend="serial", **kwargs)
+
+
+def test_a_value_given_twice_is_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["calibrate", "--env", "RaltperLane-v0", "--alpha", "0.05,0.050", "--episodes", "1"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--alpha lists 0.05 twice" in err[0]
