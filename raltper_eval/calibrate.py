@@ -37,7 +37,7 @@ import numpy as np
 from raltper_eval.evaluate import check_budget_alphas
 from raltper_eval.executors import BACKENDS, check_count, check_seed, check_workers, run_tasks
 from raltper_eval.records import check_out_folder, jsonable, write_json
-from raltper_eval.rollout import build_policy, make_env, one_line
+from raltper_eval.rollout import build_policy, check_interrupt, make_env, one_line
 from raltper_eval.worlds import true_centres
 from raltper_gym.geometry import Disk, Ellipse, Polygon, distance
 from raltper_gym.metrics import clopper_pearson
@@ -104,6 +104,7 @@ def calibration_episode(task: CalibrationTask) -> dict[str, Any]:
         start = np.ones(1, dtype=bool)
         while True:
             action, _ = policy.predict(obs, None, start, True)
+            check_interrupt()  # a Ctrl-C the solver swallowed: stop, keep no row
             start[:] = False
             diag = policy.last_info[0]
             plans.append(diag if diag.get("decision") == "plan" else None)

@@ -22,7 +22,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from pathlib import Path
 from typing import Any
 
-from raltper_eval.rollout import error_row, run_task
+from raltper_eval.rollout import check_interrupt, error_row, run_task, watch_interrupts
 
 __all__ = [
     "BACKENDS",
@@ -96,6 +96,17 @@ def _mp_context() -> Any:
 
 TaskFn = Callable[[Any], dict[str, Any]]
 ErrorFn = Callable[[Any, BaseException], dict[str, Any]]
+
+
+def _serial(tasks: Sequence[Any], fn: TaskFn) -> Iterator[dict[str, Any]]:
+    """The tasks in this process, in order. A Ctrl-C that a solver swallowed during a task
+    (:func:`~raltper_eval.rollout.watch_interrupts`) raises ``KeyboardInterrupt`` instead of
+    yielding that task's row: the interruption stops the run and leaves no row it changed."""
+    with watch_interrupts():
+        for task in tasks:
+            row = fn(task)
+            check_interrupt()
+            yield row
 
 
 def _process(
@@ -239,7 +250,7 @@ def run_tasks(
     task_fn = fn or run_task
     error_fn = on_error or error_row
     if backend == "serial":
-        return (task_fn(task) for task in tasks)
+        return _serial(tasks, task_fn)
     if backend == "process":
         return _process(tasks, n, task_fn, error_fn)
     if backend == "ray":

@@ -21,7 +21,7 @@ import json
 import math
 import time
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -201,6 +201,56 @@ def build_policy(
     return make_policy(name, env, config=config, seed=int(seed))
 
 
+class _Sigint:
+    """Whether SIGINT arrived while :func:`watch_interrupts` watched (see there)."""
+
+    seen = False
+
+
+def interrupt_seen() -> bool:
+    """Whether Ctrl-C (SIGINT) arrived in this process while :func:`watch_interrupts` ran."""
+    return _Sigint.seen
+
+
+def check_interrupt() -> None:
+    """Raise ``KeyboardInterrupt`` if Ctrl-C arrived under :func:`watch_interrupts`."""
+    if _Sigint.seen:
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def watch_interrupts() -> Iterator[None]:
+    """Remember a Ctrl-C (SIGINT) that arrives in this process meanwhile, whoever swallows
+    its ``KeyboardInterrupt``: CasADi catches it inside an IPOPT solve (its warning
+    "KeyboardInterruptException") and returns a failed solve, so an episode run in this
+    process went on with a fallback the interruption caused, and the run finished as if
+    never interrupted.
+    :func:`run_episode` (and the serial executor after each task) raise ``KeyboardInterrupt``
+    when one was seen. The handler in place is still called (by default it raises
+    ``KeyboardInterrupt`` as before); outside the main thread, or where SIGINT is ignored,
+    nothing is installed."""
+    import signal
+    import threading
+
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or not callable(previous):
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> Any:
+        _Sigint.seen = True
+        return previous(signum, frame)  # type: ignore[operator]
+
+    was = _Sigint.seen
+    _Sigint.seen = False
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _Sigint.seen = was
+
+
 def one_line(err: BaseException) -> str:
     """``Type: message`` on one line."""
     text = " ".join(str(err).split())
@@ -339,6 +389,7 @@ def run_episode(
                 tc = time.perf_counter()
                 action, _ = policy.predict(obs, None, start, True)
                 wall_ms = 1000.0 * (time.perf_counter() - tc)
+                check_interrupt()  # a Ctrl-C the solver swallowed: stop, keep no row
                 start = np.zeros(1, dtype=bool)
                 calls += 1
                 compute_ms.append(wall_ms)
