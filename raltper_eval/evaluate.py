@@ -43,10 +43,12 @@ from raltper_eval.rollout import (
     RISK_POLICIES,
     EpisodeTask,
     build_policy,
+    check_interrupt,
     make_env,
     make_policy_env,
     one_line,
     policy_env_config,
+    watch_interrupts,
 )
 from raltper_eval.summary import ordered, summarize, sweep_summary
 
@@ -428,9 +430,11 @@ def evaluate(
     probe = _check_env(env_id, env_config)
     runs = _runs(policies, policy_config, alphas)
     try:
-        for name in policies:  # every policy built and asked once, before any episode
-            config = next(c for lab, n, c in runs if n == name)
-            _probe(name, probe, config, seeds[0], env_config)
+        with watch_interrupts():  # a Ctrl-C a solver swallowed in the probe stops the run
+            for name in policies:  # every policy built and asked once, before any episode
+                config = next(c for lab, n, c in runs if n == name)
+                _probe(name, probe, config, seeds[0], env_config)
+                check_interrupt()
     finally:
         with contextlib.suppress(Exception):
             probe.close()

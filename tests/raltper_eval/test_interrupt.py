@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -81,3 +82,26 @@ def test_evaluate_serial_is_interrupted_by_a_swallowed_ctrl_c(
         )
     assert [r["seed"] for r in read_episodes(out / "episodes.csv")] == [0]
     assert '"interrupted": true' in (out / "summary.json").read_text()
+
+
+def test_a_ctrl_c_swallowed_in_the_probe_stops_before_the_first_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    evaluate_module = sys.modules["raltper_eval.evaluate"]  # the module, not the function
+
+    def build(name: str, env: Any, config: Any, seed: int) -> _SwallowingPolicy:
+        return _SwallowingPolicy(env, 1)
+
+    def no_episode(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("an episode ran")
+
+    monkeypatch.setattr(evaluate_module, "build_policy", build)
+    monkeypatch.setattr(rollout, "run_episode", no_episode)
+    monkeypatch.setattr(_SwallowingPolicy, "predict", _ctrl_c_predict)  # at its first call
+    with pytest.raises(KeyboardInterrupt):
+        evaluate("RaltperLane-v0", ["random"], episodes=1, backend="serial", plots=False)
+
+
+def _ctrl_c_predict(self: Any, obs: Any, *args: Any) -> tuple[np.ndarray, None]:
+    _swallowed_ctrl_c()
+    return np.zeros(self.shape), None
