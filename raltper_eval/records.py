@@ -273,9 +273,10 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def read_manifest(out: Path) -> dict[str, Any] | None:
-    """``out/manifest.json``, or ``None`` when there is none."""
-    path = out / MANIFEST
+def read_manifest(out: str | Path) -> dict[str, Any] | None:
+    """``out/manifest.json`` (``out`` a run's folder, a path or its text, as
+    :func:`read_episodes` takes), or ``None`` when there is none."""
+    path = Path(out) / MANIFEST
     if not path.exists():
         return None
     try:

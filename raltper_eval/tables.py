@@ -75,8 +75,16 @@ def _table(title: str, columns: tuple[str, ...]) -> Any:
     return table
 
 
+def _summary_of(summary: Any) -> Mapping[str, Any]:
+    """``summary`` itself, or the ``summary`` of an :class:`~raltper_eval.EvaluationResult`."""
+    inner = getattr(summary, "summary", None)
+    return inner if isinstance(inner, Mapping) else summary  # type: ignore[no-any-return]
+
+
 def summary_tables(summary: Mapping[str, Any], title: str = "") -> list[Any]:
-    """The three tables of ``summary`` (the content of ``summary.json``)."""
+    """The three tables of ``summary`` (the content of ``summary.json``, or the
+    :class:`~raltper_eval.EvaluationResult` that :func:`~raltper_eval.evaluate` returns)."""
+    summary = _summary_of(summary)
     title = title or str(summary.get("env", ""))
     outcomes = _table(
         f"{title}: outcomes",
@@ -123,7 +131,9 @@ def summary_tables(summary: Mapping[str, Any], title: str = "") -> list[Any]:
 
 
 def print_summary(summary: Mapping[str, Any], *, out: Any = None, title: str = "") -> None:
-    """Print :func:`summary_tables` of ``summary``, each once, with the notes below."""
+    """Print :func:`summary_tables` of ``summary`` (the content of ``summary.json``, or an
+    :class:`~raltper_eval.EvaluationResult`), each once, with the notes below."""
+    summary = _summary_of(summary)
     out = out or console()
     for table in summary_tables(summary, title):
         out.print(table)

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from rich.console import Console
 
-from raltper_eval import evaluate, print_summary
+from raltper_eval import evaluate, print_summary, read_manifest
 
 
 def test_tables_fit_100_columns_without_wrapping_a_row() -> None:
@@ -47,3 +49,22 @@ def test_slow_machine_numbers_do_not_widen_the_tables() -> None:
     assert max(len(line) for line in lines) <= 100
     for label in policies:
         assert sum(line.lstrip().startswith(label + " ") for line in lines) == 3, label
+
+
+def test_the_tables_draw_an_evaluation_result(tmp_path: Any) -> None:
+    """docs/api.md: "`raltper_eval.tables` and `raltper_eval.plots` draw it" (the
+    EvaluationResult): print_summary(result) raised AttributeError ('EvaluationResult' object
+    has no attribute 'get'); it prints what print_summary(result.summary) prints. The run's
+    manifest reads back from the folder's path given as text, as read_episodes takes it."""
+    res = evaluate(
+        "RaltperLane-v0", ["random"], episodes=1, backend="serial",
+        env_config={"max_steps": 3}, plots=False, out=tmp_path / "run",
+    )  # fmt: skip
+    texts = []
+    for arg in (res, res.summary):
+        console = Console(width=100, record=True, color_system=None)
+        print_summary(arg, out=console)
+        texts.append(console.export_text())
+    assert texts[0] == texts[1] and "random" in texts[0]
+    manifest = read_manifest(str(tmp_path / "run"))
+    assert manifest is not None and manifest["seeds"] == [0]
