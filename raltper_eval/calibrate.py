@@ -37,7 +37,7 @@ import numpy as np
 from raltper_eval.evaluate import check_budget_alphas
 from raltper_eval.executors import BACKENDS, check_count, check_seed, check_workers, run_tasks
 from raltper_eval.records import check_out_folder, jsonable, write_json
-from raltper_eval.rollout import build_policy, make_env, one_line
+from raltper_eval.rollout import build_policy, check_interrupt, make_env, one_line
 from raltper_eval.worlds import true_centres
 from raltper_gym.geometry import Disk, Ellipse, Polygon, distance
 from raltper_gym.metrics import clopper_pearson
@@ -104,6 +104,7 @@ def calibration_episode(task: CalibrationTask) -> dict[str, Any]:
         start = np.ones(1, dtype=bool)
         while True:
             action, _ = policy.predict(obs, None, start, True)
+            check_interrupt()  # a Ctrl-C the solver swallowed: stop, keep no row
             start[:] = False
             diag = policy.last_info[0]
             plans.append(diag if diag.get("decision") == "plan" else None)
@@ -249,6 +250,19 @@ def _check(
     for b in bounds:
         if b not in ("ellipse", "halfspace"):
             raise ValueError(f"unknown risk bound {b!r}; choose from ellipse, halfspace")
+    # a value given twice ran its cells twice, each summarized over both copies' rows
+    for flag, values in (
+        ("--alpha", [float(a) for a in alphas]),
+        ("--tracker", trackers),
+        ("--risk-bound", bounds),
+    ):
+        twice = next((v for i, v in enumerate(values) if v in values[:i]), None)
+        if twice is not None:
+            raise ValueError(
+                f"{flag} lists {twice:g} twice; give each value once"
+                if isinstance(twice, float)
+                else f"{flag} lists {twice} twice; give each value once"
+            )
     check_count(episodes, "--episodes")
 
 
