@@ -44,6 +44,7 @@ from raltper_gym.metrics import clopper_pearson
 
 __all__ = [
     "ACTIVE_M",
+    "CALIBRATION_FILES",
     "CalibrationResult",
     "CalibrationTask",
     "calibrate",
@@ -54,6 +55,8 @@ __all__ = [
 
 #: a constraint binds when the exact distance to its κ-region exceeds d_min by less (m)
 ACTIVE_M = 0.02
+#: the files :func:`calibrate` writes into ``out``
+CALIBRATION_FILES = ("calibration.json", "reliability.png")
 #: the counts of one episode, summed over episodes
 COUNT_KEYS = (
     "trials",
@@ -340,6 +343,7 @@ def calibrate(
     out: str | Path | None = None,
     plots: bool = True,
     callback: Callable[[int, int, Mapping[str, Any]], None] | None = None,
+    overwrite: bool = False,
 ) -> CalibrationResult:
     """Measure the realised risk of every (α, tracker, bound) on seeds ``seed …``.
 
@@ -348,7 +352,9 @@ def calibrate(
     obstacles (nothing to calibrate) and a ``policy_config`` that sets ``alpha``,
     ``tracker`` or ``risk_bound`` (calibrate sets them per combination: give them in
     ``alphas``, ``trackers``, ``risk_bounds``). ``out`` receives
-    ``calibration_episodes.csv``-like rows in ``calibration.json`` and ``reliability.png``.
+    ``calibration_episodes.csv``-like rows in ``calibration.json`` and ``reliability.png``;
+    an ``out`` that holds either already raises ``FileExistsError`` before any episode,
+    unless ``overwrite=True`` (``raltper calibrate`` refuses any non-empty ``--out``).
     """
     t0 = time.perf_counter()
     _check_policy_config(policy_config, risk_budget)
@@ -375,6 +381,12 @@ def calibrate(
     out_dir = None if out is None else Path(out)
     if out_dir is not None:
         check_out_folder(out_dir)
+        found = [n for n in CALIBRATION_FILES if (out_dir / n).exists()]
+        if found and not overwrite:
+            raise FileExistsError(
+                f"{out_dir} holds a calibration already ({', '.join(found)}); pass "
+                "overwrite=True to replace it, or choose a new folder"
+            )
     tasks = [
         CalibrationTask(env_id, s, a, t, b, env_config, policy_config, risk_budget)
         for s in seeds

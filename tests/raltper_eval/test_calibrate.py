@@ -221,3 +221,21 @@ def test_a_value_given_twice_is_exit_2(capsys: pytest.CaptureFixture[str]) -> No
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--alpha lists 0.05 twice" in err[0]
+
+
+def test_calibrate_in_python_keeps_an_earlier_calibration(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``calibrate(out=...)`` replaced an existing ``calibration.json`` silently (the command
+    refuses a non-empty ``--out``); it now refuses before any episode unless overwrite=True."""
+    monkeypatch.setattr(calibrate_module, "calibration_episode", _no_episode)
+    (tmp_path / "calibration.json").write_text("{}")
+    with pytest.raises(FileExistsError, match="overwrite=True"):
+        calibrate("RaltperLane-v0", [0.1], 1, risk_bounds=["ellipse"], out=tmp_path)
+    assert (tmp_path / "calibration.json").read_text() == "{}"
+    monkeypatch.undo()  # a real, short episode
+    short = {"max_steps": 5}
+    calibrate("RaltperLane-v0", [0.1], 1, risk_bounds=["ellipse"], env_config=short, out=tmp_path,
+              plots=False, overwrite=True)  # fmt: skip
+    data = json.loads((tmp_path / "calibration.json").read_text())
+    assert data["env_id"] == "RaltperLane-v0" and len(data["episodes"]) == 1
