@@ -161,8 +161,18 @@ def test_right_types_are_normalised() -> None:
 
 # ------------------------------------------------------------------------------- noise levels
 #: envs with dynamic obstacles and their noise keys (measurement σ 0.25 m, process σ 0.1 m)
+WALKER_NOISE = {"measurement_noise_std": 0.25, "process_noise_std": 0.1}
 HIGH_NOISE = {
-    "RaltperLane-v0": {"measurement_noise_std": 0.25, "process_noise_std": 0.1},
+    **dict.fromkeys(
+        (
+            "RaltperLane-v0",
+            "RaltperLaneCrowd-v0",
+            "RaltperCrossing-v0",
+            "RaltperLaneErratic-v0",
+            "RaltperOpenAreaDynamic-v0",
+        ),
+        WALKER_NOISE,
+    ),
     "RaltperHighway-v0": {"position_noise_std": 0.25},
 }
 
@@ -174,7 +184,7 @@ def test_high_noise_levels_are_accepted(env_id: str) -> None:
     )
     obs, info = env.reset(seed=0)
     noise = []
-    for _ in range(40):
+    for _ in range(60):
         assert env.observation_space.contains(obs)
         mask = obs["obstacles_mask"].astype(bool)
         noise.append(obs["obstacles"][mask] - info["true_obstacles"][mask])

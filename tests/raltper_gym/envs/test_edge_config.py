@@ -19,7 +19,6 @@ WALKER_IDS = [
     "RaltperOpenArea-v0",
     "RaltperOpenAreaDynamic-v0",
 ]
-DYNAMIC_WALKER_IDS = [i for i in WALKER_IDS if i != "RaltperOpenArea-v0"]
 
 
 @pytest.mark.parametrize("env_id", WALKER_IDS)
@@ -113,29 +112,6 @@ def test_a_step_longer_than_the_margin_stays_in_the_space(env_id: str) -> None:
     obs, _, term, _, info = env.step(np.array([1e6, 0.0], dtype=np.float32))
     assert term and info["offroad"]
     assert env.observation_space.contains(obs)
-
-
-@pytest.mark.parametrize("env_id", DYNAMIC_WALKER_IDS)
-def test_the_high_noise_levels_are_accepted_by_every_walker_env(env_id: str) -> None:
-    env = gym.make(
-        env_id,
-        config={
-            "measurement_noise_std": 0.25,
-            "process_noise_std": 0.1,
-            "observation": {"ranges": 8, "dynamic": True},
-        },
-    )
-    obs, info = env.reset(seed=0)
-    noise = []
-    for _ in range(60):
-        assert env.observation_space.contains(obs)
-        mask = obs["obstacles_mask"].astype(bool)
-        noise.append(obs["obstacles"][mask] - info["true_obstacles"][mask])
-        obs, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))
-        if term or trunc:
-            break
-    err = np.concatenate(noise)
-    assert err.size and np.std(err) == pytest.approx(0.25, rel=0.35)
 
 
 @pytest.mark.parametrize(
