@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +22,15 @@ import pytest
 import raltper_eval.rollout as rollout
 from raltper_eval import evaluate, read_episodes
 from raltper_eval.executors import run_tasks
+
+
+@pytest.fixture(autouse=True)
+def _default_sigint() -> Iterator[None]:
+    """Python's own SIGINT handler for each test, whatever an earlier test in this process
+    left (the full suite runs these tests after others in the same xdist worker)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
 def _swallowed_ctrl_c() -> None:
