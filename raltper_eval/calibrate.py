@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from raltper_eval.evaluate import check_budget_alphas
+from raltper_eval.evaluate import check_budget_alphas, first_repeat
 from raltper_eval.executors import BACKENDS, check_count, check_seed, check_workers, run_tasks
 from raltper_eval.records import check_out_folder, jsonable, write_json
 from raltper_eval.rollout import build_policy, check_interrupt, make_env, one_line
@@ -259,13 +259,10 @@ def _check(
         ("--tracker", trackers),
         ("--risk-bound", bounds),
     ):
-        twice = next((v for i, v in enumerate(values) if v in values[:i]), None)
+        twice = first_repeat(values)
         if twice is not None:
-            raise ValueError(
-                f"{flag} lists {twice:g} twice; give each value once"
-                if isinstance(twice, float)
-                else f"{flag} lists {twice} twice; give each value once"
-            )
+            shown = f"{twice:g}" if isinstance(twice, float) else str(twice)
+            raise ValueError(f"{flag} lists {shown} twice; give each value once")
     check_count(episodes, "--episodes")
 
 

@@ -235,6 +235,11 @@ def check_budget_alphas(alphas: Sequence[float], budget: float | None, fix: str)
         )
 
 
+def first_repeat(values: Sequence[Any]) -> Any | None:
+    """The first value that ``values`` lists a second time (None: each value once)."""
+    return next((v for i, v in enumerate(values) if v in values[:i]), None)
+
+
 def _check_alphas(
     alpha_values: Sequence[float],
     policies: Sequence[str],
@@ -244,7 +249,7 @@ def _check_alphas(
     for a in alphas:
         if not 0.0 < a < 1.0:
             raise ValueError(f"each α must lie in (0, 1), got {a:g}")
-    if len(set(alphas)) != len(alphas):
+    if first_repeat(alphas) is not None:
         raise ValueError("--alpha lists a value twice")
     if not any(p in RISK_POLICIES for p in policies):
         raise ValueError(
@@ -402,9 +407,9 @@ def evaluate(
     policies = _check_policies(policies)
     if not policies:
         raise ValueError("give at least one policy, e.g. --policy raltper")
-    dup = sorted({p for p in policies if policies.count(p) > 1})
-    if dup:
-        raise ValueError(f"policy {dup[0]!r} is given twice; give each policy once")
+    dup = first_repeat(policies)
+    if dup is not None:
+        raise ValueError(f"policy {dup!r} is given twice; give each policy once")
     episodes = check_count(episodes, "--episodes")
     seed = check_seed(seed)
     n_workers = check_workers(workers)
